@@ -104,6 +104,14 @@ class World:
         airspeed = float(self.simulation.outputs()[O_AIRSPEED])
         self.simulation.set_wind(self.wind.wind_ned_mps(t, alt_agl, airspeed, heading))
 
+    def inject(self, fault: ScheduledFault) -> None:
+        """Carry out ``fault`` now, whatever its time (a ground station's or MQTT command)."""
+        self._apply(fault)
+
+    def set_wind(self, speed_mps: float, from_deg: float) -> None:
+        """Change the steady wind now (ramped as a scheduled wind change): [m/s], [deg true]."""
+        self._apply(ScheduledFault("wind", self.time_s, (speed_mps, from_deg)))
+
     def _apply(self, fault: ScheduledFault) -> None:
         """Carry out one fault and record it as an event."""
         env = self.simulation.environment

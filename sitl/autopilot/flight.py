@@ -256,6 +256,144 @@ def _cross_track(
     return math.nan, 0.0
 
 
+# Log rows are stored in chunks of this many (about 10 min at 25 Hz per 16 k rows).
+LOG_CHUNK_ROWS = 4096
+
+
+class FlightLoop:
+    """One flight, one physics step per ``step()``: the recipe of the module docstring.
+
+    The runner owns the clock: ``fly_mission`` steps it as fast as it can; the
+    ``sitl fly`` runner paces it and lets its services (MAVLink vehicle, recorder,
+    MQTT) look at it after every step. Attributes a service reads: ``world``,
+    ``autopilot``, ``estimator`` (None on truth), ``estimate`` and ``truth`` of the
+    time the controls were computed for, ``controls`` being flown, ``active``,
+    ``steps`` and ``error`` (a crash or non-finite state ended the flight).
+    Commands a service gives go to ``autopilot`` (modes, arming, missions) and
+    ``world`` (``inject``, ``set_wind``); they act from the next step on.
+    """
+
+    def __init__(
+        self,
+        world_config: WorldConfig,
+        mission: Sequence[MissionItem],
+        params: AutopilotParams | None = None,
+        use_truth: bool = False,
+        *,
+        home: LocalFrame | None = None,
+        initial_controls: Controls | None = None,
+        estimator_config: EstimatorConfig | None = None,
+        record_every: int = 10,
+        settle_s: float = DEFAULT_SETTLE_S,
+        mode: Mode = Mode.AUTO,
+    ) -> None:
+        """See ``fly_mission`` for the arguments."""
+        if params is None:
+            params = params_for(world_config.aircraft.name)
+        if not use_truth and world_config.sensors is None:
+            raise ValueError("flying on the sensors needs a world with sensors (sensors=None)")
+        if record_every < 1:
+            raise ValueError(f"record_every must be >= 1, got {record_every}")
+        self.params = params
+        self.home = home if home is not None else default_home(world_config)
+        self.held = initial_controls or Controls(
+            elevator=params.trim_elevator, throttle=params.trim_throttle
+        )
+        self.world = World(world_config)
+        self.dt_s = world_config.simulation.dt_s
+        self.estimator = None if use_truth else Estimator(estimator_config)
+        self.autopilot = Autopilot(params, mission, self.home, mode=mode)
+        self.record_every = record_every
+        self.settle_s = settle_s
+        self.controls = self.held
+        self.active = False
+        self.error: str | None = None
+        self.steps = 0
+        self.readings: list = []
+        self.truth: Truth = self.world.simulation.truth()
+        self.estimate: Estimate = Estimate.from_truth(self.truth, self._home_ll)
+        self._chunks: list[np.ndarray] = []
+        self._chunk = np.full((LOG_CHUNK_ROWS, LOG_COLUMNS), np.nan)
+        self._rows_in_chunk = 0
+
+    @property
+    def _home_ll(self) -> tuple[float, float]:
+        return (self.home.lat_deg, self.home.lon_deg)
+
+    @property
+    def time_s(self) -> float:
+        """Simulated time [s] of the world."""
+        return self.world.time_s
+
+    @property
+    def ended(self) -> bool:
+        """True once a crash or a non-finite state ended the flight."""
+        return self.error is not None
+
+    def step(self) -> bool:
+        """Estimate now, let the autopilot decide, step the world; False once ended."""
+        if self.error is not None:
+            return False
+        truth = self.truth = self.world.simulation.truth()
+        estimator = self.estimator
+        if estimator is None:
+            estimate = Estimate.from_truth(truth, self._home_ll)
+            self.active = True
+        else:
+            update = estimator.update
+            for reading in self.readings:
+                update(reading)
+            estimate = estimator.estimate()
+            if not self.active:
+                self.active = estimator.home is not None and truth.time_s >= self.settle_s
+        self.estimate = estimate
+        if self.active:
+            self.controls = self.autopilot.update(estimate, self.dt_s)
+        if self.steps % self.record_every == 0:
+            self._record(truth, estimate)
+        self.steps += 1
+        try:
+            self.readings = self.world.step(self.controls)
+        except (CrashError, NonFiniteStateError) as exc:
+            self.error = f"{type(exc).__name__}: {exc}"
+            return False
+        return True
+
+    def _record(self, truth: Truth, estimate: Estimate) -> None:
+        if self._rows_in_chunk == LOG_CHUNK_ROWS:
+            self._chunks.append(self._chunk)
+            self._chunk = np.full((LOG_CHUNK_ROWS, LOG_COLUMNS), np.nan)
+            self._rows_in_chunk = 0
+        self._chunk[self._rows_in_chunk] = _row(
+            self.world, truth, estimate, self.autopilot, self.home, self.active, self.controls
+        )
+        self._rows_in_chunk += 1
+
+    def log(self) -> np.ndarray:
+        """The log so far: one row (C_* columns) per ``record_every`` steps."""
+        return np.concatenate([*self._chunks, self._chunk[: self._rows_in_chunk]])
+
+    def summary(self) -> FlightSummary:
+        """The figures of the flight so far."""
+        return summarize(self.log(), self.autopilot.events, crashed=self.error is not None)
+
+    def result(self, wall_s: float = math.nan) -> FlightResult:
+        """The flight so far as a FlightResult (``wall_s``: the runner's wall time [s])."""
+        log = self.log()
+        return FlightResult(
+            autopilot=self.autopilot,
+            world=self.world,
+            log=log,
+            events=self.autopilot.events,
+            world_events=self.world.events,
+            summary=summarize(log, self.autopilot.events, crashed=self.error is not None),
+            wall_s=wall_s,
+            steps=self.steps,
+            error=self.error,
+            params=self.params,
+        )
+
+
 def fly_mission(
     world_config: WorldConfig,
     mission: Sequence[MissionItem],
@@ -281,71 +419,27 @@ def fly_mission(
     ``record_every``: one log row per so many steps (10: 25 Hz at 250 Hz).
     A crash or a non-finite state ends the flight early (``FlightResult.error``).
     """
-    if params is None:
-        params = params_for(world_config.aircraft.name)
-    if not use_truth and world_config.sensors is None:
-        raise ValueError("flying on the sensors needs a world with sensors (sensors=None)")
-    if record_every < 1:
-        raise ValueError(f"record_every must be >= 1, got {record_every}")
-    home = home if home is not None else default_home(world_config)
-    held = initial_controls or Controls(
-        elevator=params.trim_elevator, throttle=params.trim_throttle
+    loop = FlightLoop(
+        world_config,
+        mission,
+        params,
+        use_truth,
+        home=home,
+        initial_controls=initial_controls,
+        estimator_config=estimator_config,
+        record_every=record_every,
+        settle_s=settle_s,
+        mode=mode,
     )
-    world = World(world_config)
-    dt = world_config.simulation.dt_s
-    home_ll = (home.lat_deg, home.lon_deg)
-    estimator = None if use_truth else Estimator(estimator_config)
-    pilot = Autopilot(params, mission, home, mode=mode)
-    n_steps = round(duration_s / dt)
-    steps_per_s = max(1, round(1.0 / dt))
-    log = np.full((n_steps // record_every + 1, LOG_COLUMNS), np.nan)
-    n_rows = 0
-    readings: list = []
-    controls = held
-    active = False
-    error = None
+    n_steps = round(duration_s / loop.dt_s)
+    steps_per_s = max(1, round(1.0 / loop.dt_s))
     start_wall = time.perf_counter()
-    step = 0
     for step in range(n_steps):
-        # --- the estimate of now
-        truth = world.simulation.truth()
-        if estimator is None:
-            estimate = Estimate.from_truth(truth, home_ll)
-            active = True
-        else:
-            update = estimator.update
-            for reading in readings:
-                update(reading)
-            estimate = estimator.estimate()
-            if not active:
-                active = estimator.home is not None and truth.time_s >= settle_s
-        if active:
-            controls = pilot.update(estimate, dt)
-        if step % record_every == 0:
-            log[n_rows] = _row(world, truth, estimate, pilot, home, active, controls)
-            n_rows += 1
         if progress is not None and step % steps_per_s == 0:
-            progress(truth.time_s)
-        try:
-            readings = world.step(controls)
-        except (CrashError, NonFiniteStateError) as exc:
-            error = f"{type(exc).__name__}: {exc}"
+            progress(loop.time_s)
+        if not loop.step():
             break
-    wall_s = time.perf_counter() - start_wall
-    log = log[:n_rows]
-    summary = summarize(log, pilot.events, crashed=error is not None)
-    return FlightResult(
-        autopilot=pilot,
-        world=world,
-        log=log,
-        events=pilot.events,
-        world_events=world.events,
-        summary=summary,
-        wall_s=wall_s,
-        steps=step + 1,
-        error=error,
-        params=params,
-    )
+    return loop.result(wall_s=time.perf_counter() - start_wall)
 
 
 def _row(
