@@ -35,6 +35,9 @@ from sitl.autopilot.mission import (
 from sitl.autopilot.params import AutopilotParams
 from sitl.state import Controls
 
+# Above this height over home [m] (or faster than the minimum airspeed) the vehicle
+# counts as in the air: disarming is refused and EXTENDED_SYS_STATE says "in air".
+IN_AIR_HEIGHT_M = 5.0
 # ArduPlane's TKOFF_ALT default [m above home].
 DEFAULT_TAKEOFF_ALT_REL_M = 50.0
 
@@ -90,6 +93,7 @@ class AutopilotStatus:
     airspeed_cmd_mps: float
     tecs: TecsOutput | None
     controls: Controls
+    in_air: bool = True
 
 
 class Autopilot:
@@ -102,9 +106,17 @@ class Autopilot:
         home: LocalFrame | None = None,
         mode: Mode = Mode.AUTO,
         takeoff_alt_rel_m: float = DEFAULT_TAKEOFF_ALT_REL_M,
+        armed: bool = True,
     ) -> None:
-        """``home`` None: the position of the first estimate becomes the home."""
+        """``home`` None: the position of the first estimate becomes the home.
+
+        ``armed`` False: the vehicle waits, throttle closed and brakes on, the mission
+        not started, until ``arm`` (a ground station's command).
+        """
         self.params = params
+        self.armed = armed
+        self.last_gcs_heartbeat_s: float | None = None
+        self._airspeed_override_mps: float | None = None
         self.mission_items = tuple(mission)
         self.home = home
         self.mode = mode
@@ -120,6 +132,7 @@ class Autopilot:
         self._mission_events_seen = 0
         self._pending_mode: Mode | None = mode
         self._last_position: NavPosition | None = None
+        self._last_estimate: Estimate | None = None
         if home is not None:
             self._make_executor(home)
 
@@ -137,6 +150,88 @@ class Autopilot:
         if self.mode is Mode.GUIDED and self.home is not None:
             self._mode_target = self._loiter_at(self.home.to_ne(lat_deg, lon_deg), alt_rel_m)
 
+    def arm(self, time_s: float) -> str | None:
+        """Arm (None) or say why not; arming in AUTO starts the mission at its current item."""
+        if self.armed:
+            return None
+        self.armed = True
+        self.events.append(AutopilotEvent(time_s, "arm", "armed"))
+        if self.mode is Mode.AUTO and self.executor is not None and self._last_position is not None:
+            seq = self.executor.current if self.executor.current is not None else 0
+            self.executor = self._new_executor(self.home)
+            self.executor.set_current(seq, time_s, self._last_position)
+        return None
+
+    def disarm(self, time_s: float, force: bool = False) -> str | None:
+        """Disarm (None) or say why not (in flight, unless ``force``)."""
+        if not self.armed:
+            return None
+        if not force and self.in_air:
+            return "in the air: disarm refused (force it to cut the engine)"
+        self.armed = False
+        self.events.append(AutopilotEvent(time_s, "arm", "disarmed"))
+        return None
+
+    @property
+    def in_air(self) -> bool:
+        """True when the last estimate was airborne (above the field or flying speed)."""
+        status = self.status
+        return status is not None and status.in_air
+
+    def set_mission(self, items: Sequence[MissionItem], time_s: float) -> None:
+        """Replace the mission; it starts from its first item (now, if flying AUTO)."""
+        self.mission_items = tuple(items)
+        self._mission_events_seen = 0
+        if self.home is not None:
+            self.executor = self._new_executor(self.home)
+        self.events.append(
+            AutopilotEvent(time_s, "mission", f"mission of {len(self.mission_items)} items")
+        )
+
+    def set_current(self, seq: int, time_s: float) -> None:
+        """Fly mission item ``seq`` next (MISSION_SET_CURRENT); ValueError if out of range."""
+        if not 0 <= seq < len(self.mission_items):
+            raise ValueError(f"mission item {seq} out of range 0..{len(self.mission_items) - 1}")
+        if self.home is None or self._last_position is None:
+            raise ValueError("no position yet")
+        self.executor = self._new_executor(self.home)
+        self.executor.set_current(seq, time_s, self._last_position)
+        self._mission_events_seen = 0
+
+    @property
+    def current_seq(self) -> int | None:
+        """The mission item being flown (None before the start and after the end)."""
+        return None if self.executor is None else self.executor.current
+
+    @property
+    def mission_complete(self) -> bool:
+        """True once the mission's last item is done."""
+        return self.executor is not None and self.executor.complete
+
+    def set_home(self, lat_deg: float, lon_deg: float, alt_msl_m: float, time_s: float) -> None:
+        """Move home (DO_SET_HOME); the mission's altitudes stay relative to the new home."""
+        self.home = LocalFrame(lat_deg, lon_deg, alt_msl_m)
+        current = self.current_seq
+        self.executor = self._new_executor(self.home)
+        if current is not None and self._last_position is not None:
+            self.executor.set_current(current, time_s, self._position_from(self.home))
+        self._mission_events_seen = 0
+        self.events.append(
+            AutopilotEvent(time_s, "home", f"home set to {lat_deg:.7f}, {lon_deg:.7f}")
+        )
+
+    def set_airspeed(self, airspeed_mps: float | None) -> None:
+        """Command this airspeed [m/s] (DO_CHANGE_SPEED); None: back to the mission's/cruise."""
+        self._airspeed_override_mps = airspeed_mps
+
+    def gcs_heartbeat(self, time_s: float) -> None:
+        """A ground station's heartbeat arrived (the GCS failsafe's input)."""
+        self.last_gcs_heartbeat_s = time_s
+
+    def _position_from(self, frame: LocalFrame) -> NavPosition:
+        assert self._last_estimate is not None
+        return self._position(self._last_estimate, frame)
+
     # --- the step
     def update(self, estimate: Estimate, dt_s: float) -> Controls:
         """Controls for the next ``dt_s`` [s] from the estimate (see the module docstring)."""
@@ -150,6 +245,28 @@ class Autopilot:
         self.home = frame
         position = self._position(estimate, frame)
         self._last_position = position
+        self._last_estimate = estimate
+        in_air = position.alt_rel_m > IN_AIR_HEIGHT_M or estimate.airspeed_mps > p.min_airspeed_mps
+        if not self.armed:
+            # disarmed: nothing moves, the mission waits (modes may still change)
+            if self._pending_mode is not None:
+                mode, self._pending_mode = self._pending_mode, None
+                self._enter(mode, now, "start" if self.status is None else "commanded", position)
+            controls = Controls(brake=1.0)
+            self.status = AutopilotStatus(
+                now,
+                self.mode,
+                None,
+                None,
+                0.0,
+                0.0,
+                position.alt_rel_m,
+                estimate.airspeed_mps,
+                None,
+                controls,
+                in_air,
+            )
+            return controls
         if self._pending_mode is not None:
             mode, self._pending_mode = self._pending_mode, None
             self._enter(mode, now, "start" if self.status is None else "commanded", position)
@@ -179,16 +296,27 @@ class Autopilot:
                 bank, pitch, tecs_out.throttle, estimate, self._attitude, p, dt_s
             )
         self.status = AutopilotStatus(
-            now, self.mode, target, guide, bank, pitch, alt_cmd, speed_cmd, tecs_out, controls
+            now,
+            self.mode,
+            target,
+            guide,
+            bank,
+            pitch,
+            alt_cmd,
+            speed_cmd,
+            tecs_out,
+            controls,
+            in_air,
         )
         return controls
 
     # --- parts of the step
     def _make_executor(self, frame: LocalFrame) -> None:
+        self.executor = self._new_executor(frame)
+
+    def _new_executor(self, frame: LocalFrame) -> MissionExecutor:
         p = self.params
-        self.executor = MissionExecutor(
-            self.mission_items, frame, p.acceptance_radius_m, p.loiter_radius_m
-        )
+        return MissionExecutor(self.mission_items, frame, p.acceptance_radius_m, p.loiter_radius_m)
 
     @staticmethod
     def _position(estimate: Estimate, frame: LocalFrame) -> NavPosition:
@@ -198,6 +326,8 @@ class Autopilot:
         return NavPosition(north, east, estimate.alt_msl_m - frame.alt_msl_m, course)
 
     def _airspeed_cmd(self) -> float:
+        if self._airspeed_override_mps is not None:
+            return self._airspeed_override_mps
         if self.executor is not None and self.executor.airspeed_cmd_mps is not None:
             return self.executor.airspeed_cmd_mps
         return self.params.cruise_airspeed_mps
