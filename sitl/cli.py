@@ -18,6 +18,7 @@ Bad arguments or an unknown aircraft: a one-line error on stderr and exit status
 """
 
 import argparse
+import importlib
 import sys
 from collections.abc import Sequence
 from typing import NoReturn
@@ -28,6 +29,15 @@ from sitl.ground import RestingStateError
 from sitl.openloop import ControlInput, SimulateRequest, describe_aircraft, simulate
 from sitl.trim import TrimError
 from sitl.wind import SteadyWind, parse_wind
+
+# Commands that live at the edges (bridge/): each module has register(commands),
+# which adds its subparser with set_defaults(run=function(args) -> exit status).
+EXTENSIONS = (
+    "bridge.fly_cli",  # sitl fly: built-in autopilot or PX4
+    "bridge.autopilot_cli",  # sitl autopilot --connect: the built-in autopilot as PX4
+    "bridge.replay_cli",  # sitl replay FILE.tlog --check | --gcs URL
+    "bridge.report_cli",  # sitl report FILE.tlog -o DIR
+)
 
 EXIT_USAGE = 2
 EXIT_DEPARTED = 1
@@ -122,32 +132,19 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sim.add_argument("--seed", type=int, default=0, help="seed of every random draw")
 
-    fly = commands.add_parser("fly", help="fly with an external autopilot (PX4 SITL link)")
-    fly.add_argument("--autopilot", choices=("px4",), required=True)
-    fly.add_argument("--aircraft", default="c172", help="profile name (sitl aircraft list)")
-    fly.add_argument("--instance", type=int, default=0, help="PX4 instance N: TCP port 4560+N")
-    fly.add_argument("--port", type=int, help="TCP port (overrides --instance; 0: any free one)")
-    fly.add_argument("--bind", default="127.0.0.1", help="address to listen on")
-    fly.add_argument(
-        "--device", metavar="/dev/ttyX[:BAUD]", help="HITL over a serial port instead of TCP"
-    )
-    fly.add_argument("--air-start", action="store_true", help="start in trimmed flight")
-    fly.add_argument("--speed", help="1 (real time), N (N x) or max (default PX4_SIM_SPEED_FACTOR)")
-    fly.add_argument("--duration", type=float, help="simulated seconds (default: until PX4 leaves)")
-    fly.add_argument("--seed", type=int, default=0, help="seed of every random draw")
-    fly.add_argument("--lat", type=float, help="home latitude [deg] (default KAEG)")
-    fly.add_argument("--lon", type=float, help="home longitude [deg]")
-    fly.add_argument("--heading", type=float, help="runway heading [deg]")
-    fly.add_argument("--field-elevation", type=float, help="home elevation [m MSL]")
-    fly.add_argument(
-        "--lockstep-timeout", type=float, default=0.010, help="wait for PX4's answer [s]"
-    )
-
     aircraft = commands.add_parser("aircraft", help="list or show aircraft profiles")
     which = aircraft.add_subparsers(dest="action", required=True, parser_class=_Parser)
     which.add_parser("list", help="the shipped profiles")
     show = which.add_parser("show", help="one profile with units and sources")
     show.add_argument("name")
+    for module in EXTENSIONS:
+        try:
+            extension = importlib.import_module(module)
+        except ModuleNotFoundError as error:
+            if error.name != module:
+                raise
+            continue  # not written yet (during development)
+        extension.register(commands)
     return parser
 
 
@@ -163,10 +160,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 return 0
             describe_aircraft(load_aircraft(args.name))
             return 0
-        if args.command == "fly":
-            from bridge.px4_run import fly_from_args  # lazily: pymavlink only for fly
-
-            return fly_from_args(args)
+        if hasattr(args, "run"):  # a command of an extension module
+            return args.run(args)
         request = SimulateRequest.from_args(args)
         return simulate(request)
     except (AircraftProfileError, TrimError, RestingStateError, ValueError) as error:
