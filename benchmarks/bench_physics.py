@@ -14,6 +14,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from rich.console import Console
@@ -28,8 +29,8 @@ from sitl.trim import trim
 KNOTS_44_MPS = 85.53  # 44 m/s in knots, the book's cruise
 
 
-def jsbsim_step_us(steps: int) -> float:
-    """Microseconds per fdm.run() of JSBSim c172p in cruise at 1000 m."""
+def jsbsim_cruise() -> Any:
+    """JSBSim's c172p in cruise at 1000 m, 44 m/s, engine running, after 100 steps."""
     import jsbsim
 
     fdm = jsbsim.FGFDMExec(None)
@@ -42,6 +43,12 @@ def jsbsim_step_us(steps: int) -> float:
     fdm["fcs/throttle-cmd-norm"] = 0.7
     for _ in range(100):
         fdm.run()
+    return fdm
+
+
+def jsbsim_step_us(steps: int) -> float:
+    """Microseconds per fdm.run() of JSBSim c172p in cruise at 1000 m."""
+    fdm = jsbsim_cruise()
     start = time.perf_counter()
     for _ in range(steps):
         fdm.run()

@@ -29,6 +29,7 @@ UNKNOWN_U16 = 65535  # MAVLink's "unknown" for eph, epv, vel, cog
 KELVIN_OFFSET = 273.15
 STANDARD_GRAVITY_MPS2 = 9.80665  # for milli-g
 PA_PER_HPA = 100.0
+MILLI_G_PER_MPS2 = 1000.0 / STANDARD_GRAVITY_MPS2
 
 
 class HilSensorFields(IntFlag):
@@ -43,6 +44,14 @@ class HilSensorFields(IntFlag):
 
 
 NO_FIELDS = HilSensorFields(0)
+# The group bits as plain integers (IntFlag arithmetic builds enum members: slow)
+_ACCEL, _GYRO, _MAG = (
+    int(HilSensorFields.ACCEL),
+    int(HilSensorFields.GYRO),
+    int(HilSensorFields.MAG),
+)
+_BARO, _DIFF_PRESS = int(HilSensorFields.BARO), int(HilSensorFields.DIFF_PRESS)
+_FLAGS: dict[int, HilSensorFields] = {}  # every combination seen, built once
 
 
 @dataclass
@@ -59,24 +68,27 @@ class SensorLatch:
 
     def update(self, readings: Iterable[Reading]) -> None:
         """Take one step's readings; ``fresh`` names the groups they refreshed."""
-        fresh = NO_FIELDS
+        fresh = 0
         for r in readings:
             if isinstance(r, AccelReading):
                 self.accel_mps2 = r.specific_force_body_mps2
-                fresh |= HilSensorFields.ACCEL
+                fresh |= _ACCEL
             elif isinstance(r, GyroReading):
                 self.gyro_radps = r.angular_rate_body_radps
-                fresh |= HilSensorFields.GYRO
+                fresh |= _GYRO
             elif isinstance(r, MagReading):
                 self.mag_gauss = r.field_body_gauss
-                fresh |= HilSensorFields.MAG
+                fresh |= _MAG
             elif isinstance(r, BaroReading):
                 self.pressure_pa, self.temperature_k = r.pressure_pa, r.temperature_k
-                fresh |= HilSensorFields.BARO
+                fresh |= _BARO
             elif isinstance(r, AirspeedReading):
                 self.diff_pressure_pa = r.differential_pressure_pa
-                fresh |= HilSensorFields.DIFF_PRESS
-        self.fresh = fresh
+                fresh |= _DIFF_PRESS
+        flags = _FLAGS.get(fresh)
+        if flags is None:
+            flags = _FLAGS[fresh] = HilSensorFields(fresh)
+        self.fresh = flags
 
 
 def time_usec(time_s: float) -> int:
@@ -90,7 +102,7 @@ def hil_sensor(time_s: float, latch: SensorLatch) -> dict[str, Any]:
     gx, gy, gz = latch.gyro_radps
     mx, my, mz = latch.mag_gauss
     return {
-        "time_usec": time_usec(time_s),
+        "time_usec": round(time_s * 1e6),  # (time_usec inline: one call less a step)
         "xacc": ax,
         "yacc": ay,
         "zacc": az,
@@ -110,13 +122,15 @@ def hil_sensor(time_s: float, latch: SensorLatch) -> dict[str, Any]:
 
 
 def _u16_or_unknown(value: float | None) -> int:
-    if value is None or not math.isfinite(value) or value < 0.0:
+    if value is None or not 0.0 <= value < math.inf:  # (NaN, inf and negatives: unknown)
         return UNKNOWN_U16
-    return min(round(value), UNKNOWN_U16 - 1)
+    n = round(value)
+    return n if n < UNKNOWN_U16 else UNKNOWN_U16 - 1
 
 
 def _i16(value: float) -> int:
-    return max(-32768, min(32767, round(value)))
+    n = round(value)
+    return -32768 if n < -32768 else (32767 if n > 32767 else n)
 
 
 def hil_gps(time_s: float, gps: GpsReading) -> dict[str, Any]:
@@ -147,11 +161,11 @@ def hil_state_quaternion(truth: Truth) -> dict[str, Any]:
     vn, ve, vd = truth.velocity_ned_mps
     fx, fy, fz = truth.specific_force_body_mps2
     p, q, r = truth.angular_rate_body_radps
+    tas = truth.true_airspeed_mps
     # equivalent airspeed stands in for the indicated one (no instrument error)
-    eas = truth.true_airspeed_mps * math.sqrt(truth.air_density_kgpm3 / ISA_SEA_LEVEL_DENSITY_KGPM3)
-    milli_g = 1000.0 / STANDARD_GRAVITY_MPS2
+    eas = tas * math.sqrt(truth.air_density_kgpm3 / ISA_SEA_LEVEL_DENSITY_KGPM3)
     return {
-        "time_usec": time_usec(truth.time_s),
+        "time_usec": round(truth.time_s * 1e6),
         "attitude_quaternion": list(truth.quaternion),
         "rollspeed": p,
         "pitchspeed": q,
@@ -163,8 +177,8 @@ def hil_state_quaternion(truth: Truth) -> dict[str, Any]:
         "vy": _i16(ve * 100.0),
         "vz": _i16(vd * 100.0),
         "ind_airspeed": _u16_or_unknown(eas * 100.0),
-        "true_airspeed": _u16_or_unknown(truth.true_airspeed_mps * 100.0),
-        "xacc": _i16(fx * milli_g),
-        "yacc": _i16(fy * milli_g),
-        "zacc": _i16(fz * milli_g),
+        "true_airspeed": _u16_or_unknown(tas * 100.0),
+        "xacc": _i16(fx * MILLI_G_PER_MPS2),
+        "yacc": _i16(fy * MILLI_G_PER_MPS2),
+        "zacc": _i16(fz * MILLI_G_PER_MPS2),
     }

@@ -25,6 +25,8 @@ from typing import Any, Protocol
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink.dialects.v20 import common as mavlink
 
+from bridge import hil_codec
+
 BASE_PORT = 4560  # PX4 instance N connects to 4560 + N
 SIM_SYSTEM_ID = 1  # the simulator speaks for the vehicle PX4 flies (PX4 SITL uses sysid 1)
 SIM_COMPONENT_ID = 51  # MAV_COMP_ID_USER27 stands for "the simulator"
@@ -228,19 +230,31 @@ class Px4Link:
             self._conn = None
 
     # -- sending (buffered until flush) --------------------------------------------------
+    # The HIL messages are framed by bridge.hil_codec (pymavlink's bytes, a fraction of
+    # its time); a signing link goes through pymavlink.
+    def _queue(self, layout: hil_codec.MessageLayout, fields: dict[str, Any]) -> bool:
+        """Queue the frame of ``fields``; False (nothing queued) on a signing link."""
+        if self.mav.signing.sign_outgoing:
+            return False
+        self._sink.frames.append(hil_codec.encode(self.mav, layout, fields))
+        return True
+
     def send_hil_sensor(self, fields: dict[str, Any]) -> None:
         """Queue one HIL_SENSOR (fields from bridge.hil_messages.hil_sensor)."""
-        self.mav.hil_sensor_send(**fields)
+        if not self._queue(hil_codec.HIL_SENSOR, fields):
+            self.mav.hil_sensor_send(**fields)
         self.stats.hil_sensor_sent += 1
 
     def send_hil_gps(self, fields: dict[str, Any]) -> None:
         """Queue one HIL_GPS (fields from bridge.hil_messages.hil_gps)."""
-        self.mav.hil_gps_send(**fields)
+        if not self._queue(hil_codec.HIL_GPS, fields):
+            self.mav.hil_gps_send(**fields)
         self.stats.hil_gps_sent += 1
 
     def send_hil_state_quaternion(self, fields: dict[str, Any]) -> None:
         """Queue one HIL_STATE_QUATERNION (bridge.hil_messages.hil_state_quaternion)."""
-        self.mav.hil_state_quaternion_send(**fields)
+        if not self._queue(hil_codec.HIL_STATE_QUATERNION, fields):
+            self.mav.hil_state_quaternion_send(**fields)
         self.stats.hil_state_sent += 1
 
     # -- receiving --------------------------------------------------------------------
@@ -278,6 +292,14 @@ class Px4Link:
         if not data:
             self._drop()
             raise Px4DisconnectedError("PX4 closed the connection")
+        # Lockstep's usual read is one or a few HIL_ACTUATOR_CONTROLS and nothing else:
+        # parsed here; anything else (or a frame pymavlink has begun) goes to pymavlink.
+        answers = None if self.mav.buf_len() else hil_codec.actuator_controls_frames(data)
+        if answers is not None:
+            for values in answers:
+                self._on_actuator_controls(hil_codec.controls_of(values), values[-1], values[1])
+            self.flush()
+            return
         try:
             messages = self.mav.parse_buffer(data) or []
         except mavlink.MAVError:
@@ -292,10 +314,9 @@ class Px4Link:
         if kind == "BAD_DATA":
             self.stats.malformed += 1
         elif kind == "HIL_ACTUATOR_CONTROLS":
-            self.channels = tuple(float(c) for c in message.controls)
-            self.armed = bool(message.mode & MODE_FLAG_SAFETY_ARMED)
-            self.lockstep_flag = bool(message.flags & 1)
-            self.stats.actuator_controls += 1
+            self._on_actuator_controls(
+                tuple(float(c) for c in message.controls), message.mode, message.flags
+            )
         elif kind == "HEARTBEAT":
             self.stats.heartbeats += 1
         elif kind == "COMMAND_LONG" and message.command == mavlink.MAV_CMD_SET_MESSAGE_INTERVAL:
@@ -303,6 +324,13 @@ class Px4Link:
             self._set_interval(message)
         else:
             self.stats.foreign += 1
+
+    def _on_actuator_controls(self, channels: tuple[float, ...], mode: int, flags: int) -> None:
+        """Keep PX4's 16 outputs, its armed and lockstep flags; count the answer."""
+        self.channels = channels
+        self.armed = bool(mode & MODE_FLAG_SAFETY_ARMED)
+        self.lockstep_flag = bool(flags & 1)
+        self.stats.actuator_controls += 1
 
     def _set_interval(self, message: Any) -> None:
         """MAV_CMD_SET_MESSAGE_INTERVAL: param1 message id, param2 interval [us]."""

@@ -196,6 +196,7 @@ class Simulation:
         self.steps = 0
         self.contact_events: list[tuple[float, ground.ContactEvent]] = []
         self.crash: CrashError | None = None
+        self._truth: Truth | None = None  # of the current state, controls and environment
 
     def _check_ground(self, environment: Environment) -> None:
         """Refuse a ground the integrator cannot hold the gear on (ValueError)."""
@@ -237,16 +238,20 @@ class Simulation:
         per-step updates of turbulence and gusts.
         """
         self._e[E_WIND_N], self._e[E_WIND_E], self._e[E_WIND_D] = wind_ned_mps
+        self._truth = None
 
     def set_environment(self, environment: Environment) -> None:
         """Change the environment (wind, atmosphere) from the next step on."""
         self._check_ground(environment)
         self.environment = environment
         self._e = environment.pack()
+        self._truth = None
 
     def truth(self) -> Truth:
-        """What the sensors may measure now (sitl.truth.Truth)."""
-        return Truth.of(self.time_s, self._x, self._u, self._a, self._e)
+        """What the sensors may measure now (sitl.truth.Truth; built once per state)."""
+        if self._truth is None:
+            self._truth = Truth.of(self.time_s, self._x, self._u, self._a, self._e)
+        return self._truth
 
     def outputs(self) -> np.ndarray:
         """Derived outputs of the current state (layout sitl.outputs O_*)."""
@@ -273,6 +278,7 @@ class Simulation:
                 bad = ", ".join(f"{k}={v}" for k, v in values.items() if not math.isfinite(v))
                 raise InvalidControlsError(f"non-finite controls refused: {bad}")
             self._x, self._u = y, u
+            self._truth = None
             self.steps += taken
             self.time_s = self.steps * self.config.dt_s
             remaining -= taken

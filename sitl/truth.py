@@ -48,7 +48,26 @@ N_TRUTH = 11
 def truth_vector(x: np.ndarray, u: np.ndarray, a: np.ndarray, e: np.ndarray) -> np.ndarray:
     """The measurable quantities of state x (layout T_*)."""
     out = np.empty(N_TRUTH)
-    out[T_FX], out[T_FY], out[T_FZ] = dynamics.specific_force_mps2(x, u, a, e)
+    (
+        (out[T_FX], out[T_FY], out[T_FZ]),
+        (out[T_VN], out[T_VE], out[T_VD]),
+        out[T_PRESSURE],
+        out[T_TEMPERATURE],
+        out[T_DENSITY],
+        out[T_AIRSPEED],
+        out[T_IMPACT_PRESSURE],
+    ) = _measurable(x, u, a, e)
+    return out
+
+
+@kernel
+def _measurable(
+    x: np.ndarray, u: np.ndarray, a: np.ndarray, e: np.ndarray
+) -> tuple[
+    tuple[float, float, float], tuple[float, float, float], float, float, float, float, float
+]:
+    """(specific force FRD, velocity NED, pressure, temperature, density, TAS, impact pressure)."""
+    force = dynamics.specific_force_mps2(x, u, a, e)
     c11, c12, c13, c21, c22, c23, c31, c32, c33 = frames.quaternion_to_dcm(
         x[X_Q0], x[X_Q1], x[X_Q2], x[X_Q3]
     )
@@ -56,18 +75,54 @@ def truth_vector(x: np.ndarray, u: np.ndarray, a: np.ndarray, e: np.ndarray) -> 
     vn = c11 * ub + c12 * vb + c13 * wb
     ve = c21 * ub + c22 * vb + c23 * wb
     vd = c31 * ub + c32 * vb + c33 * wb
-    out[T_VN], out[T_VE], out[T_VD] = vn, ve, vd
     temperature, pressure, density = atmosphere.air(int(e[E_ATMOSPHERE]), x[X_ALT])
-    out[T_PRESSURE], out[T_TEMPERATURE], out[T_DENSITY] = pressure, temperature, density
     airspeed = math.sqrt(
         (vn - e[E_WIND_N]) ** 2 + (ve - e[E_WIND_E]) ** 2 + (vd - e[E_WIND_D]) ** 2
     )
-    out[T_AIRSPEED] = airspeed
-    out[T_IMPACT_PRESSURE] = atmosphere.impact_pressure_pa(airspeed, temperature, pressure)
-    return out
+    impact = atmosphere.impact_pressure_pa(airspeed, temperature, pressure)
+    return force, (vn, ve, vd), pressure, temperature, density, airspeed, impact
 
 
-@dataclass(frozen=True)
+@kernel
+def truth_fields(
+    x: np.ndarray, u: np.ndarray, a: np.ndarray, e: np.ndarray
+) -> tuple[
+    tuple[float, float, float],
+    tuple[float, float, float],
+    tuple[float, float, float, float],
+    float,
+    float,
+    float,
+    tuple[float, float, float],
+    float,
+    float,
+    float,
+    float,
+    float,
+    tuple[float, float, float],
+    float,
+]:
+    """Truth's fields after time_s, in order, in one call (lat, lon still in rad)."""
+    force, velocity, pressure, temperature, density, airspeed, impact = _measurable(x, u, a, e)
+    return (
+        force,
+        (x[X_P], x[X_Q], x[X_R]),
+        (x[X_Q0], x[X_Q1], x[X_Q2], x[X_Q3]),
+        x[X_LAT],
+        x[X_LON],
+        x[X_ALT],
+        velocity,
+        pressure,
+        temperature,
+        density,
+        airspeed,
+        impact,
+        (e[E_WIND_N], e[E_WIND_E], e[E_WIND_D]),
+        e[E_GROUND_ALT],
+    )
+
+
+@dataclass(frozen=True, slots=True)
 class Truth:
     """The true, measurable state at ``time_s`` [s of simulated time]."""
 
@@ -92,21 +147,22 @@ class Truth:
         cls, time_s: float, x: np.ndarray, u: np.ndarray, a: np.ndarray, e: np.ndarray
     ) -> "Truth":
         """The truth of state x under controls u, aircraft a, environment e."""
-        t = truth_vector(x, u, a, e)
+        # one compiled call gives every field (a call costs more than its arithmetic)
+        f, w, q, lat, lon, alt, v, p, temp, rho, tas, qc, wind, ground = truth_fields(x, u, a, e)
         return cls(
-            time_s=time_s,
-            specific_force_body_mps2=(float(t[T_FX]), float(t[T_FY]), float(t[T_FZ])),
-            angular_rate_body_radps=(float(x[X_P]), float(x[X_Q]), float(x[X_R])),
-            quaternion=(float(x[X_Q0]), float(x[X_Q1]), float(x[X_Q2]), float(x[X_Q3])),
-            lat_deg=math.degrees(x[X_LAT]),
-            lon_deg=math.degrees(x[X_LON]),
-            alt_msl_m=float(x[X_ALT]),
-            velocity_ned_mps=(float(t[T_VN]), float(t[T_VE]), float(t[T_VD])),
-            static_pressure_pa=float(t[T_PRESSURE]),
-            temperature_k=float(t[T_TEMPERATURE]),
-            air_density_kgpm3=float(t[T_DENSITY]),
-            true_airspeed_mps=float(t[T_AIRSPEED]),
-            impact_pressure_pa=float(t[T_IMPACT_PRESSURE]),
-            wind_ned_mps=(float(e[E_WIND_N]), float(e[E_WIND_E]), float(e[E_WIND_D])),
-            ground_alt_msl_m=None if e[E_GROUND_ALT] <= NO_GROUND_ALT_M else float(e[E_GROUND_ALT]),
+            time_s,
+            f,
+            w,
+            q,
+            math.degrees(lat),
+            math.degrees(lon),
+            alt,
+            v,
+            p,
+            temp,
+            rho,
+            tas,
+            qc,
+            wind,
+            None if ground <= NO_GROUND_ALT_M else ground,
         )

@@ -25,6 +25,8 @@ from sitl.wind import SteadyWind, WindConfig, WindModel
 
 # Below this horizontal air speed [m/s] the track is undefined: use the heading.
 MIN_TRACK_SPEED_MPS = 1.0
+# A fault is due this early [s]: the slack of sitl.faults.FaultSchedule.due.
+FAULT_TIME_TOLERANCE_S = 1e-9
 
 
 @dataclass(frozen=True)
@@ -73,9 +75,19 @@ class World:
             None if config.sensors is None else SensorSuite(replace(config.sensors, seed=seeds[1]))
         )
         self._faults = FaultSchedule(config.faults)
+        self._next_fault_s = self._first_pending_s()
         self.events: list[Event] = []
         self._contacts_seen = 0
+        # Without turbulence and gusts the wind changes only when a fault changes it
+        # (World._apply): then it is set once, not every step.
+        self._wind_is_steady = config.turbulence is None and not self.wind.config.gusts
+        self._wind_set = False
         self._update_wind()
+
+    def _first_pending_s(self) -> float:
+        """Time [s] of the next scheduled fault (inf: none left)."""
+        pending = self._faults.pending
+        return pending[0].time_s if pending else math.inf
 
     @property
     def time_s(self) -> float:
@@ -86,8 +98,11 @@ class World:
         """Set the wind the next physics step flies in."""
         t = self.time_s
         if self.wind.config.turbulence is None:
+            if self._wind_is_steady and self._wind_set:
+                return  # the same wind as at the last step
             # steady wind and gusts depend on time only: no need to look at the state
             self.simulation.set_wind(self.wind.wind_ned_mps(t, 0.0, 0.0, 0.0))
+            self._wind_set = True
             return
         state = self.simulation.state
         ground = self.simulation.environment.ground_alt_m
@@ -114,6 +129,7 @@ class World:
 
     def _apply(self, fault: ScheduledFault) -> None:
         """Carry out one fault and record it as an event."""
+        self._wind_set = False  # (a new environment or steady wind: set the wind again)
         env = self.simulation.environment
         if fault.name in ("engine", "engine-restore"):
             failed = fault.name == "engine"
@@ -159,16 +175,24 @@ class World:
         Raises the simulation's errors (sitl.simulation: CrashError, NonFiniteStateError,
         InvalidControlsError); a crash is in ``events`` before it is raised.
         """
-        for fault in self._faults.due(self.time_s):
-            self._apply(fault)
+        simulation = self.simulation
+        if simulation.time_s + FAULT_TIME_TOLERANCE_S >= self._next_fault_s:
+            self._apply_due()
         self._update_wind()
         try:
-            self.simulation.step(controls)
+            simulation.step(controls)
         finally:
-            self._collect_contacts()
+            if len(simulation.contact_events) != self._contacts_seen:
+                self._collect_contacts()
         # faults due at the new time act on its readings and from the next step on
-        for fault in self._faults.due(self.time_s):
-            self._apply(fault)
+        if simulation.time_s + FAULT_TIME_TOLERANCE_S >= self._next_fault_s:
+            self._apply_due()
         if self.sensors is None:
             return []
-        return self.sensors.sample(self.simulation.truth())
+        return self.sensors.sample(simulation.truth())
+
+    def _apply_due(self) -> None:
+        """Carry out the scheduled faults due now."""
+        for fault in self._faults.due(self.time_s):
+            self._apply(fault)
+        self._next_fault_s = self._first_pending_s()

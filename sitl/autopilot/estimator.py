@@ -42,7 +42,9 @@ there) plus the wind learnt likewise (a position reset when the fix returns far 
 the dead-reckoned position);
 ``gps_ok`` is False until a fix returns. Airspeed: calibrated airspeed from the
 differential pressure, true airspeed with the barometer's pressure and temperature.
-Everything is deterministic: no clocks, no random draws.
+Everything is deterministic: no clocks, no random draws. The attitude step at the IMU
+rate is one compiled kernel (``mahony_step``, sitl.jit); run as plain Python
+(``NUMBA_DISABLE_JIT=1``) it gives the same bits (tests/test_fast_paths.py).
 """
 
 import bisect
@@ -50,6 +52,9 @@ import math
 from collections import deque
 from dataclasses import dataclass
 from datetime import date
+from operator import itemgetter
+
+import numpy as np
 
 from sitl import atmosphere, frames, magnetic
 from sitl.constants import (
@@ -59,6 +64,7 @@ from sitl.constants import (
     STANDARD_GRAVITY_MPS2,
     WGS84_SEMI_MAJOR_AXIS_M,
 )
+from sitl.jit import kernel
 from sitl.navigator import EARTH_WGS84, gravity_mps2, radii_m
 from sitl.sensors import (
     AccelReading,
@@ -70,7 +76,12 @@ from sitl.sensors import (
     MagReading,
     Reading,
 )
-from sitl.sensors.gps import GPS_HORIZONTAL_SIGMA_M, GPS_LATENCY_S, ned_offset_to_geodetic
+from sitl.sensors.gps import (
+    GPS_HORIZONTAL_SIGMA_M,
+    GPS_LATENCY_S,
+    offset_by_radii,
+    offset_radii_m,
+)
 from sitl.sensors.magnetometer import MAG_DEFAULT_DATE
 from sitl.truth import Truth
 
@@ -192,7 +203,7 @@ class EstimatorConfig:
             raise ValueError(f"gps_latency_s must be >= 0, got {self.gps_latency_s!r}")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Estimate:
     """The estimated state at ``time_s`` [s].
 
@@ -272,14 +283,37 @@ def pressure_altitude_m(pressure_pa: float) -> float:
     return ISA_EARTH_RADIUS_M * geopotential / (ISA_EARTH_RADIUS_M - geopotential)
 
 
+# What mahony_step is given (bits of its ``inputs``)
+MAHONY_ACCEL = 1  # an accelerometer sample (else no gravity reference, no propagation)
+MAHONY_MAG = 2  # a magnetometer sample (else no heading reference)
+MAHONY_GPS_GRAVITY = 4  # a recent GPS-compensated gravity (else the raw specific force)
+# Slots of the gains array (EstimatorConfig's, in this order)
+(
+    G_KP,
+    G_KI,
+    G_KH,
+    G_TURN_FRACTION,
+    G_GRAVITY_GATE,
+    G_RAW_GATE,
+    G_BIAS_LIMIT,
+    G_BIAS_MAX_RATE,
+    G_BIAS_MAX_ERROR,
+) = range(9)
+_ZERO: Vector = (0.0, 0.0, 0.0)
+_time_of = itemgetter(0)  # of a (time, value) pair
+
+
+@kernel
 def _cross(a: Vector, b: Vector) -> Vector:
     return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
 
 
+@kernel
 def _norm(a: Vector) -> float:
     return math.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
 
 
+@kernel
 def _rotate(dcm: tuple[float, ...], v: Vector) -> Vector:
     """C v: body -> NED with the body -> NED matrix."""
     return (
@@ -289,6 +323,7 @@ def _rotate(dcm: tuple[float, ...], v: Vector) -> Vector:
     )
 
 
+@kernel
 def _rotate_back(dcm: tuple[float, ...], v: Vector) -> Vector:
     """C^T v: NED -> body."""
     return (
@@ -348,6 +383,8 @@ class Estimator:
         self._time = 0.0
         self.home: tuple[float, float] | None = c.home_lat_lon_deg
         self._home_alt = 0.0
+        self._radii_of: tuple[tuple[float, float], float] | None = None  # (home, alt)
+        self._radii = (0.0, 0.0)  # offset_radii_m of it
         self._north = _Axis(c.horizontal_time_constant_s)
         self._east = _Axis(c.horizontal_time_constant_s)
         self._down = _Axis(c.vertical_time_constant_s)  # position = -altitude
@@ -372,6 +409,19 @@ class Estimator:
         self._gps_gravity_ned: Vector | None = None
         self._gps_gravity_time = 0.0
         self._accel_ned: Vector = (0.0, 0.0, 0.0)  # latest acceleration estimate [m/s^2]
+        gains = np.empty(9)
+        gains[G_KP], gains[G_KI], gains[G_KH] = (
+            c.attitude_kp_per_s,
+            c.attitude_ki_per_s2,
+            c.heading_kp_per_s,
+        )
+        gains[G_TURN_FRACTION] = c.turn_heading_gain_fraction
+        gains[G_GRAVITY_GATE] = c.gravity_gate_fraction
+        gains[G_RAW_GATE] = c.raw_gravity_gate_fraction
+        gains[G_BIAS_LIMIT] = c.gyro_bias_limit_radps
+        gains[G_BIAS_MAX_RATE] = c.bias_learning_max_rate_radps
+        gains[G_BIAS_MAX_ERROR] = c.bias_learning_max_error
+        self._gains = gains  # (mahony_step's, G_* slots)
 
     # -- readings ---------------------------------------------------------------------
 
@@ -412,83 +462,42 @@ class Estimator:
         """Mahony step and inertial propagation over the time since the last gyro sample."""
         last, self._gyro_time = self._gyro_time, reading.time_s
         gyro = reading.angular_rate_body_radps
-        self._rates = (gyro[0] - self._bias[0], gyro[1] - self._bias[1], gyro[2] - self._bias[2])
+        bias = self._bias
+        self._rates = (gyro[0] - bias[0], gyro[1] - bias[1], gyro[2] - bias[2])
         if last is None:
             return
         dt = reading.time_s - last
         if not 0.0 < dt <= MAX_IMU_STEP_S:
             return
-        c = self.config
-        dcm = frames.quaternion_to_dcm(*self._q)
-        gx, gy, gz = self._gravity_error(dcm) if self._accel is not None else (0.0, 0.0, 0.0)
-        mx, my, mz = self._heading_error(dcm) if self._mag is not None else (0.0, 0.0, 0.0)
-        kp, kh, ki = c.attitude_kp_per_s, c.heading_kp_per_s, c.attitude_ki_per_s2
-        if self._accel is not None and not self._near_one_g():
-            kh *= c.turn_heading_gain_fraction
-        limit = c.gyro_bias_limit_radps
-        error = math.sqrt(gx * gx + gy * gy + gz * gz + mx * mx + my * my + mz * mz)
-        if error < c.bias_learning_max_error and self._learns_bias(gyro):
-            bx, by, bz = (
-                min(limit, max(-limit, b - ki * (g + m) * dt))
-                for b, g, m in zip(self._bias, (gx, gy, gz), (mx, my, mz), strict=True)
-            )
-            self._bias = (bx, by, bz)
-        bx, by, bz = self._bias
-        self._rates = (gyro[0] - bx, gyro[1] - by, gyro[2] - bz)
-        corrected = (
-            self._rates[0] + kp * gx + kh * mx,
-            self._rates[1] + kp * gy + kh * my,
-            self._rates[2] + kp * gz + kh * mz,
-        )
-        self._q = _integrate_quaternion(self._q, corrected, dt)
-        if self._accel is not None:
-            self._propagate_position(frames.quaternion_to_dcm(*self._q), dt)
-
-    def _near_one_g(self) -> bool:
-        """The raw specific force within the raw gravity gate of 1 g (straight flight)."""
-        assert self._accel is not None
-        excess = abs(_norm(self._accel) - self._gravity)
-        return excess <= self.config.raw_gravity_gate_fraction * self._gravity
-
-    def _learns_bias(self, gyro: Vector) -> bool:
-        """Whether the bias integrator runs: straight, unaccelerated flight only.
-
-        In a turn the references are rotated by the estimate itself (the GPS gravity
-        by the heading, the levelled field by the tilt, through the dip), and the
-        integrator would learn that coupling as a bias; PX4's attitude_estimator_q
-        likewise learns the bias only below a spin rate.
-        """
-        if self._accel is None or _norm(gyro) > self.config.bias_learning_max_rate_radps:
-            return False
-        excess = abs(_norm(self._accel) - self._gravity)
-        return excess <= self.config.raw_gravity_gate_fraction * self._gravity
-
-    def _gravity_error(self, dcm: tuple[float, ...]) -> Vector:
-        """Measured x estimated down direction, body [rad/s per unit gain]; zero when gated.
-
-        The measured down is the GPS-compensated gravity (NED) when recent, rotated
-        into the body with the current attitude; otherwise minus the raw specific force.
-        """
-        assert self._accel is not None
-        c = self.config
-        gravity = self._gps_gravity_ned
-        if (
-            gravity is not None
-            and self._gyro_time is not None
-            and (self._gyro_time - self._gps_gravity_time <= GPS_ACCEL_MAX_AGE_S)
-        ):
-            down_measured = _rotate_back(dcm, gravity)
-            gate = c.gravity_gate_fraction
+        accel, mag, gravity = self._accel, self._mag, self._gps_gravity_ned
+        inputs = 0
+        if accel is not None:
+            inputs |= MAHONY_ACCEL
         else:
-            f = self._accel
-            down_measured = (-f[0], -f[1], -f[2])
-            gate = c.raw_gravity_gate_fraction
-        size = _norm(down_measured)
-        if abs(size - self._gravity) > gate * self._gravity:
-            return (0.0, 0.0, 0.0)
-        measured = (down_measured[0] / size, down_measured[1] / size, down_measured[2] / size)
-        estimated = (dcm[6], dcm[7], dcm[8])  # C^T (0, 0, 1)
-        return _cross(measured, estimated)
+            accel = _ZERO
+        if mag is not None:
+            inputs |= MAHONY_MAG
+        else:
+            mag = _ZERO
+        if gravity is not None and self._gyro_time - self._gps_gravity_time <= GPS_ACCEL_MAX_AGE_S:
+            inputs |= MAHONY_GPS_GRAVITY
+        else:
+            gravity = _ZERO
+        self._q, self._bias, self._rates, f_ned = mahony_step(
+            self._q,
+            bias,
+            gyro,
+            accel,
+            mag,
+            gravity,
+            inputs,
+            self._gravity,
+            self._declination_rad,
+            self._gains,
+            dt,
+        )
+        if inputs & MAHONY_ACCEL:
+            self._propagate_position(f_ned, dt)
 
     def _record_specific_force(self, time_s: float, f_ned: Vector, dt: float) -> None:
         """Keep the running integral of the NED specific force [m/s] on the IMU's times."""
@@ -505,9 +514,9 @@ class Estimator:
         history = self._force_integral
         if not history or history[0][0] > time_s + MAX_IMU_STEP_S:
             return None
-        times = [t for t, _ in history]
-        i = min(bisect.bisect_left(times, time_s), len(history) - 1)
-        if i > 0 and abs(times[i - 1] - time_s) < abs(times[i] - time_s):
+        # (bisect on the deque itself: a list of its ~500 times per call cost more)
+        i = min(bisect.bisect_left(history, time_s, key=_time_of), len(history) - 1)
+        if i > 0 and abs(history[i - 1][0] - time_s) < abs(history[i][0] - time_s):
             i -= 1
         return history[i][1]
 
@@ -532,22 +541,9 @@ class Estimator:
         )
         self._gps_gravity_time = fix_time_s
 
-    def _heading_error(self, dcm: tuple[float, ...]) -> Vector:
-        """Heading correction (about NED down only) from the levelled field, body."""
-        assert self._mag is not None
-        mn, me, _ = _rotate(dcm, self._mag)
-        size = math.hypot(mn, me)
-        if size == 0.0:
-            return (0.0, 0.0, 0.0)
-        ref_n, ref_e = math.cos(self._declination_rad), math.sin(self._declination_rad)
-        # (m_h x h_ref) is along NED down: the yaw error; into the body with C^T
-        yaw_error = (mn * ref_e - me * ref_n) / size
-        return _rotate_back(dcm, (0.0, 0.0, yaw_error))
-
-    def _propagate_position(self, dcm: tuple[float, ...], dt: float) -> None:
-        """Accelerometer into NED plus gravity; dead reckoning on air velocity without GPS."""
-        assert self._accel is not None
-        fn, fe, fd = _rotate(dcm, self._accel)
+    def _propagate_position(self, f_ned: Vector, dt: float) -> None:
+        """Specific force in NED [m/s^2] plus gravity; dead reckoning on air velocity w/o GPS."""
+        fn, fe, fd = f_ned
         assert self._gyro_time is not None
         self._record_specific_force(self._gyro_time, (fn, fe, fd), dt)
         self._north.propagate(fn, dt)
@@ -563,7 +559,7 @@ class Estimator:
             and self.home is not None
             and self._tas > MIN_DEAD_RECKONING_AIRSPEED_MPS
         ):
-            air_n, air_e = self._air_velocity_ne(dcm)
+            air_n, air_e = self._air_velocity_ne(frames.quaternion_to_dcm(*self._q))
             gain = min(dt / self.config.dead_reckoning_time_constant_s, 1.0)
             self._north.velocity += gain * (air_n + self._wind_ne[0] - self._north.velocity)
             self._east.velocity += gain * (air_e + self._wind_ne[1] - self._east.velocity)
@@ -703,29 +699,31 @@ class Estimator:
         """The current estimate (time of the latest reading)."""
         roll, pitch, heading = frames.quaternion_to_euler(*self._q)
         north, east = self._north.position, self._east.position
-        altitude = -self._down.position
-        if self.home is not None:
-            lat, lon, _ = ned_offset_to_geodetic(
-                self.home[0], self.home[1], self._home_alt, north, east, 0.0
-            )
+        home = self.home
+        if home is not None:
+            # (the radii of the home, kept: the GPS's ned_offset_to_geodetic, to the bit)
+            if self._radii_of != (home, self._home_alt):
+                self._radii_of = (home, self._home_alt)
+                self._radii = offset_radii_m(home[0], self._home_alt)
+            lat, lon = offset_by_radii(home[0], home[1], *self._radii, north, east)
         else:
             lat, lon = 0.0, 0.0
         return Estimate(
-            time_s=self._time,
-            quaternion=self._q,
-            roll_rad=roll,
-            pitch_rad=pitch,
-            heading_rad=frames.wrap_pi(heading),
-            rates_body_radps=self._rates,
-            lat_deg=lat,
-            lon_deg=lon,
-            alt_msl_m=altitude,
-            north_m=north,
-            east_m=east,
-            velocity_ned_mps=self._velocity_ned(),
-            airspeed_mps=self._tas,
-            calibrated_airspeed_mps=self._cas,
-            gps_ok=self._gps_ok,
+            self._time,
+            self._q,
+            roll,
+            pitch,
+            frames.wrap_pi(heading),
+            self._rates,
+            lat,
+            lon,
+            -self._down.position,
+            north,
+            east,
+            (self._north.velocity, self._east.velocity, self._down.velocity),
+            self._tas,
+            self._cas,
+            self._gps_ok,
         )
 
     @property
@@ -739,6 +737,7 @@ class Estimator:
 DECLINATION_CELL_M = 10_000.0
 
 
+@kernel
 def _integrate_quaternion(q: Quaternion, rates: Vector, dt: float) -> Quaternion:
     """The quaternion advanced by body rates [rad/s] over dt [s], exactly; normalised."""
     p, r_q, r = rates
@@ -747,16 +746,91 @@ def _integrate_quaternion(q: Quaternion, rates: Vector, dt: float) -> Quaternion
         return q
     half = 0.5 * angle
     s = math.sin(half) / (angle / dt)
-    dq = (math.cos(half), p * s, r_q * s, r * s)
+    d0, d1, d2, d3 = math.cos(half), p * s, r_q * s, r * s
     q0, q1, q2, q3 = q
-    d0, d1, d2, d3 = dq
-    out = (
-        q0 * d0 - q1 * d1 - q2 * d2 - q3 * d3,
-        q0 * d1 + q1 * d0 + q2 * d3 - q3 * d2,
-        q0 * d2 - q1 * d3 + q2 * d0 + q3 * d1,
-        q0 * d3 + q1 * d2 - q2 * d1 + q3 * d0,
-    )
-    size = math.sqrt(sum(x * x for x in out))
-    if out[0] < 0.0:  # one hemisphere, w >= 0
+    o0 = q0 * d0 - q1 * d1 - q2 * d2 - q3 * d3
+    o1 = q0 * d1 + q1 * d0 + q2 * d3 - q3 * d2
+    o2 = q0 * d2 - q1 * d3 + q2 * d0 + q3 * d1
+    o3 = q0 * d3 + q1 * d2 - q2 * d1 + q3 * d0
+    size = math.sqrt(o0 * o0 + o1 * o1 + o2 * o2 + o3 * o3)
+    if o0 < 0.0:  # one hemisphere, w >= 0
         size = -size
-    return (out[0] / size, out[1] / size, out[2] / size, out[3] / size)
+    return (o0 / size, o1 / size, o2 / size, o3 / size)
+
+
+@kernel
+def mahony_step(
+    q: Quaternion,
+    bias: Vector,
+    gyro: Vector,
+    accel: Vector,
+    mag: Vector,
+    gps_gravity_ned: Vector,
+    inputs: int,
+    gravity: float,
+    declination_rad: float,
+    gains: np.ndarray,
+    dt: float,
+) -> tuple[Quaternion, Vector, Vector, Vector]:
+    """One Mahony step over dt [s] (module docstring): (q, gyro bias, rates, f NED).
+
+    References: gravity (the GPS-compensated one when given, in NED [m/s^2], else
+    minus the specific force ``accel`` [m/s^2, body], gated near 1 g) and the heading
+    of the levelled field ``mag`` [G, body] against the declination [rad]. The bias
+    [rad/s] is learnt only in straight, unaccelerated flight. Returns the new
+    attitude, bias, the bias-corrected rates [rad/s] and the specific force rotated
+    into NED with the new attitude [m/s^2] (zero without ``accel``).
+    """
+    has_accel = (inputs & MAHONY_ACCEL) != 0
+    dcm = frames.quaternion_to_dcm(q[0], q[1], q[2], q[3])
+    gx = gy = gz = 0.0
+    if has_accel:  # measured x estimated down direction, body; zero when gated
+        if inputs & MAHONY_GPS_GRAVITY:
+            down = _rotate_back(dcm, gps_gravity_ned)
+            gate = gains[G_GRAVITY_GATE]
+        else:
+            down = (-accel[0], -accel[1], -accel[2])
+            gate = gains[G_RAW_GATE]
+        size = _norm(down)
+        if not abs(size - gravity) > gate * gravity:
+            measured = (down[0] / size, down[1] / size, down[2] / size)
+            gx, gy, gz = _cross(measured, (dcm[6], dcm[7], dcm[8]))  # C^T (0, 0, 1)
+    mx = my = mz = 0.0
+    if inputs & MAHONY_MAG:  # heading correction about NED down only, into the body
+        mn, me, _ = _rotate(dcm, mag)
+        # (not math.hypot: numba's and CPython's differ in the last bit now and then)
+        size = math.sqrt(mn * mn + me * me)
+        if size != 0.0:
+            ref_n, ref_e = math.cos(declination_rad), math.sin(declination_rad)
+            yaw_error = (mn * ref_e - me * ref_n) / size
+            mx, my, mz = _rotate_back(dcm, (0.0, 0.0, yaw_error))
+    kp, kh, ki = gains[G_KP], gains[G_KH], gains[G_KI]
+    # the raw specific force within the raw gravity gate of 1 g: straight flight
+    near_one_g = has_accel and (abs(_norm(accel) - gravity) <= gains[G_RAW_GATE] * gravity)
+    if has_accel and not near_one_g:
+        kh *= gains[G_TURN_FRACTION]
+    limit = gains[G_BIAS_LIMIT]
+    error = math.sqrt(gx * gx + gy * gy + gz * gz + mx * mx + my * my + mz * mz)
+    # the bias integrator runs in straight, unaccelerated flight only: in a turn the
+    # references are rotated by the estimate itself (the GPS gravity by the heading,
+    # the levelled field by the tilt, through the dip), and it would learn that
+    # coupling as a bias; PX4's attitude_estimator_q likewise below a spin rate
+    if error < gains[G_BIAS_MAX_ERROR] and (
+        near_one_g and not _norm(gyro) > gains[G_BIAS_MAX_RATE]
+    ):
+        bias = (
+            min(limit, max(-limit, bias[0] - ki * (gx + mx) * dt)),
+            min(limit, max(-limit, bias[1] - ki * (gy + my) * dt)),
+            min(limit, max(-limit, bias[2] - ki * (gz + mz) * dt)),
+        )
+    rates = (gyro[0] - bias[0], gyro[1] - bias[1], gyro[2] - bias[2])
+    corrected = (
+        rates[0] + kp * gx + kh * mx,
+        rates[1] + kp * gy + kh * my,
+        rates[2] + kp * gz + kh * mz,
+    )
+    q = _integrate_quaternion(q, corrected, dt)
+    f_ned = _ZERO
+    if has_accel:
+        f_ned = _rotate(frames.quaternion_to_dcm(q[0], q[1], q[2], q[3]), accel)
+    return q, bias, rates, f_ned

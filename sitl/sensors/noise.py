@@ -30,6 +30,7 @@ so that after a fault the streams are those of a run without it.
 """
 
 import math
+import operator
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
@@ -50,6 +51,7 @@ CHUNK_SAMPLES = 256
 TIME_TOLERANCE_S = 1e-9
 
 Vector = tuple[float, ...]
+_add = operator.add  # (map(_add, a, b): a vector sum without a Python loop)
 Seed = int | np.random.SeedSequence  # a run's seed: an integer or numpy's SeedSequence
 
 
@@ -233,6 +235,8 @@ class NoiseChannel:
             k = 0
         self._k = k + 1
         error = self._total[k]
+        if noise_scale == 1.0 and extra_bias is None and self.quantum <= 0.0:
+            return tuple(map(_add, true, error))  # the common case: the sum only
         if noise_scale != 1.0:
             more = noise_scale - 1.0
             error = [e + more * w for e, w in zip(error, self._white[k], strict=True)]
@@ -454,6 +458,20 @@ class Sensor(Generic[R]):
             noise_scale=scale,
             bias=None if bias is None else tuple(bias),
         )
+
+    def idle(self, truth: Truth) -> bool:
+        """True when ``update(truth)`` would give no reading and it has done its work.
+
+        That is when no reading is due and time does not go back: the time is noted
+        and the truth delayed as ``update`` does (the suite's shortcut at most steps).
+        """
+        t = truth.time_s
+        if t < self._next_due_s and t >= self._last_time_s:
+            self._last_time_s = t
+            if self._delay is not None:
+                self._delay.push(t, truth)
+            return True
+        return False
 
     def update(self, truth: Truth) -> R | None:
         """The reading due at ``truth.time_s``, or None (not due, or a dropout)."""

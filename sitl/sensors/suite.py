@@ -179,7 +179,7 @@ class SensorSuite:
             self.gps,
         )
         self.sensors: dict[str, Sensor[Any]] = {s.name: s for s in candidates if s is not None}
-        self._updates = tuple(s.update for s in self.sensors.values())
+        self._order = tuple(self.sensors.values())
 
     def __getitem__(self, name: str) -> Sensor[Any]:
         """The sensor called ``name`` or its short name (KeyError if not configured)."""
@@ -188,8 +188,10 @@ class SensorSuite:
     def sample(self, truth: Truth) -> list[Reading]:
         """The readings due at ``truth.time_s`` [s], in the suite's fixed order."""
         readings = []
-        for update in self._updates:
-            reading = update(truth)
+        for sensor in self._order:
+            if sensor.idle(truth):
+                continue  # (most sensors at most steps: no call to update)
+            reading = sensor.update(truth)
             if reading is not None:
                 readings.append(reading)
         return readings
