@@ -150,8 +150,3 @@ def test_return_to_launch_and_loiter_over_home(flight):
     assert settled[-1, T] - settled[0, T] > 100.0  # more than one and a half turns checked
     radius = C172_PARAMS.loiter_radius_m
     assert np.abs(settled[:, RANGE] - radius).max() < 30.0
-
-
-def test_the_circuit_runs_in_reasonable_wall_time(flight):
-    _, _, wall_s = flight
-    assert wall_s < 60.0

@@ -222,7 +222,9 @@ def test_a_second_connection_is_refused(sim_factory):
 
 
 def test_malformed_and_foreign_frames_are_counted_and_dropped(sim_factory):
-    sim = sim_factory("--speed", "max", "--duration", "1", "--lockstep-timeout", "5")
+    # 20 s (5000 steps): the simulator free-runs until the first answer, so a short run
+    # could end before the bad frames are sent
+    sim = sim_factory("--speed", "max", "--duration", "20", "--lockstep-timeout", "5")
     peer = Px4Peer(sim.port, armed=True)
     peer.start()
     peer.run(sensors=20)
@@ -235,7 +237,7 @@ def test_malformed_and_foreign_frames_are_counted_and_dropped(sim_factory):
     peer.close()
     status, output = sim.finish()
     assert status == 0, output
-    assert len(log.sensor_time_usec) == 250
+    assert len(log.sensor_time_usec) == 5000
     counters = stats(output)
     assert counters["malformed"] >= 1
     assert counters["foreign"] >= 1
