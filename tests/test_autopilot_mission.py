@@ -154,3 +154,19 @@ def test_the_autopilot_returns_to_launch_at_the_mission_end_and_changes_modes():
     pilot.set_mode(Mode.MANUAL)
     pilot.update(here, 0.004)
     assert pilot.status.target is None
+
+
+def test_nav_land_is_a_landing_from_the_last_point_and_ends_when_told():
+    lat, lon = HOME.to_geodetic(0.0, 0.0)
+    items = [wp(-4000.0, 0.0, 200.0), MissionItem(Command.NAV_LAND, lat, lon, 0.0)]
+    ex = MissionExecutor(items, HOME, 100.0, 500.0)
+    ex.update(0.0, at(-6000.0, 0.0, 200.0))
+    target = ex.update(10.0, at(-3990.0, 0.0, 200.0))  # the waypoint reached: land next
+    assert target is not None and target.kind is NavKind.LAND and target.seq == 1
+    assert target.start_ne_m == pytest.approx((-4000.0, 0.0), abs=1e-6)
+    assert target.target_ne_m == pytest.approx((0.0, 0.0), abs=1e-6)
+    assert not [e for e in ex.events if e.kind == "warning"]  # flown, not "unsupported"
+    # on, past the land point: the executor waits for the autopilot's word
+    assert ex.update(100.0, at(400.0, 0.0, 1.2)) is target and not ex.complete
+    ex.land_complete(120.0, at(600.0, 0.0, 1.2))
+    assert ex.complete and [e.kind for e in ex.events][-2:] == ["landed", "complete"]

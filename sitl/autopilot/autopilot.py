@@ -10,8 +10,16 @@ modes (MANUAL, STABILIZE, FBWA) read ``pilot`` (sticks in [-1, 1], throttle in
 [0, 1]); with no pilot, centred sticks and the trim throttle. AUTO flies the mission
 and returns to launch at its end; RTL flies home and loiters at the RTL altitude;
 LOITER circles where it was entered; GUIDED circles a point set by
-``set_guided_target``; TAKEOFF (air start only: no ground roll) climbs on the
-course of its entry to ``takeoff_alt_rel_m`` and then loiters there.
+``set_guided_target``; TAKEOFF climbs on the course of its entry to
+``takeoff_alt_rel_m`` and then loiters there.
+
+On the ground (wheels within a metre of the field, slower than the rotate speed)
+a take-off is a runway take-off (takeoff.py): NAV_TAKEOFF, TAKEOFF mode, and AUTO
+whose first NAV item is not a take-off (it climbs to ``takeoff_alt_rel_m``, or the
+item's altitude if lower, on the runway heading first). NAV_LAND is flown by
+landing.py; stopped on the runway at the mission's end, the autopilot disarms.
+The failsafes (failsafe.py) are checked before the mode's target is flown; each
+reports an event of kind "failsafe".
 """
 
 import math
@@ -22,7 +30,9 @@ from enum import IntEnum
 from sitl.autopilot import control, guidance
 from sitl.autopilot.control import AttitudeState, TecsOutput, TecsState
 from sitl.autopilot.estimator import Estimate
+from sitl.autopilot.failsafe import FailsafeAction, FailsafeContext, Failsafes
 from sitl.autopilot.guidance import GuidanceOutput, LocalFrame
+from sitl.autopilot.landing import LandingState, LandPhase, landing_step, start_landing
 from sitl.autopilot.mission import (
     TAKEOFF_ALT_TOLERANCE_M,
     Command,
@@ -33,6 +43,16 @@ from sitl.autopilot.mission import (
     NavTarget,
 )
 from sitl.autopilot.params import AutopilotParams
+from sitl.autopilot.takeoff import (
+    STEERING_HEIGHT_M,
+    TakeoffPhase,
+    TakeoffState,
+    start_takeoff,
+    takeoff_step,
+    wheel_height_m,
+    wrap_pi,
+)
+from sitl.constants import STANDARD_GRAVITY_MPS2
 from sitl.state import Controls
 
 # Above this height over home [m] (or faster than the minimum airspeed) the vehicle
@@ -40,6 +60,16 @@ from sitl.state import Controls
 IN_AIR_HEIGHT_M = 5.0
 # ArduPlane's TKOFF_ALT default [m above home].
 DEFAULT_TAKEOFF_ALT_REL_M = 50.0
+# A runway take-off starts only this slow over the ground [m/s] (from rest, a taxi).
+TAKEOFF_START_MAX_GROUND_SPEED_MPS = 10.0
+# GPS-loss hold: the heading error is turned out over this time [s], at a turn rate
+# within a standard-rate turn's 3 deg/s (the bank limit: takeoff_max_bank_rad).
+HEADING_HOLD_TIME_CONSTANT_S = 10.0
+GPS_HOLD_MAX_TURN_RATE_RADPS = math.radians(3.0)
+# The GPS-loss hold's own roll (gyro-integrated) is pulled toward the coordinated
+# turn's bank over this time [s]: long against the ~1 s lag of the yaw rate behind
+# the bank, short against the drift of a bias-corrected gyro.
+GPS_HOLD_ROLL_TIME_S = 10.0
 
 
 class Mode(IntEnum):
@@ -56,6 +86,8 @@ class Mode(IntEnum):
 
 
 STICK_MODES = frozenset({Mode.MANUAL, Mode.STABILIZE, Mode.FBWA})
+# The modes the altitude floor and the GPS-loss hold guard.
+FLOOR_MODES = frozenset({Mode.AUTO, Mode.RTL, Mode.LOITER, Mode.GUIDED})
 
 
 @dataclass(frozen=True)
@@ -73,7 +105,8 @@ class AutopilotEvent:
     """A mode change, a mission event or a home set at ``time_s`` [s]."""
 
     time_s: float
-    kind: str  # "mode", "home", or a MissionEvent kind ("reached", "warning", ...)
+    kind: str  # "mode", "home", "arm", "failsafe", "takeoff", "landing", or a MissionEvent
+    # kind ("reached", "warning", "landed", ...)
     message: str
     seq: int | None = None
     numbers: dict[str, float] = field(default_factory=dict)
@@ -94,6 +127,7 @@ class AutopilotStatus:
     tecs: TecsOutput | None
     controls: Controls
     in_air: bool = True
+    phase: str | None = None  # take-off or landing phase ("roll", "flare", ...), else None
 
 
 class Autopilot:
@@ -133,6 +167,14 @@ class Autopilot:
         self._pending_mode: Mode | None = mode
         self._last_position: NavPosition | None = None
         self._last_estimate: Estimate | None = None
+        self._takeoff: TakeoffState | None = None
+        self._takeoff_seq: int | None = None  # the NAV_TAKEOFF (or item) it flies for
+        self._landing: LandingState | None = None
+        self._landing_seq: int | None = None
+        self.landed = False  # stopped on the runway after a landing
+        self.failsafes = Failsafes(params)
+        self._hold_roll_rad: float | None = None  # the GPS-loss hold's own roll [rad]
+        self._hold_heading_rad: float | None = None  # and its directional gyro [rad]
         if home is not None:
             self._make_executor(home)
 
@@ -155,6 +197,9 @@ class Autopilot:
         if self.armed:
             return None
         self.armed = True
+        self.landed = False
+        self._takeoff = self._landing = None
+        self._takeoff_seq = self._landing_seq = None
         self.events.append(AutopilotEvent(time_s, "arm", "armed"))
         if self.mode is Mode.AUTO and self.executor is not None and self._last_position is not None:
             seq = self.executor.current if self.executor.current is not None else 0
@@ -270,24 +315,58 @@ class Autopilot:
         if self._pending_mode is not None:
             mode, self._pending_mode = self._pending_mode, None
             self._enter(mode, now, "start" if self.status is None else "commanded", position)
+        self._check_failsafes(estimate, position, in_air)
 
         target: NavTarget | None = None
         if self.mode is Mode.AUTO:
             target = self._auto_target(now, position)
+            self._start_auto_takeoff(target, estimate, position)
         elif self.mode in (Mode.RTL, Mode.LOITER, Mode.GUIDED, Mode.TAKEOFF):
             done = self.takeoff_alt_rel_m - TAKEOFF_ALT_TOLERANCE_M
             if self.mode is Mode.TAKEOFF and position.alt_rel_m >= done:
                 self._enter(Mode.LOITER, now, "take-off altitude reached", position)
             target = self._mode_target
 
-        if target is None:  # stick modes
+        phase: str | None = None
+        if self._takeoff is not None:
+            out = takeoff_step(self._takeoff, estimate, position, self._attitude, p, dt_s)
+            self._attitude = out.attitude
+            self._takeoff = out.state
+            controls, guide, bank, pitch = (
+                out.controls,
+                out.guidance,
+                out.bank_cmd_rad,
+                out.pitch_cmd_rad,
+            )
+            tecs_out, alt_cmd = None, out.state.alt_rel_m
+            speed_cmd = estimate.airspeed_mps
+            phase = out.state.phase.value
+            if out.state.phase is TakeoffPhase.DONE:
+                self._end_takeoff(now, position)
+        elif target is not None and target.kind is NavKind.LAND:
+            controls, guide, bank, pitch, alt_cmd, speed_cmd, tecs_out, phase = self._land(
+                target, estimate, position, dt_s
+            )
+        elif target is None:  # stick modes
             controls, tecs_out, bank, pitch = self._stick_controls(estimate, dt_s)
             guide, alt_cmd, speed_cmd = None, position.alt_rel_m, estimate.airspeed_mps
         else:
-            guide = self._guide(target, estimate, position)
-            bank = control.bank_for_lateral_accel_rad(guide.lateral_accel_mps2, estimate, p)
-            alt_cmd = target.alt_rel_m
+            if not self.failsafes.holding_gps:
+                self._hold_roll_rad = self._hold_heading_rad = None
+            if self.failsafes.holding_gps:
+                guide, bank, alt_cmd = self._gps_hold(estimate, dt_s)
+                phase = "gps-hold"
+            else:
+                guide = self._guide(target, estimate, position)
+                bank = control.bank_for_lateral_accel_rad(guide.lateral_accel_mps2, estimate, p)
+                alt_cmd = target.alt_rel_m
             speed_cmd = self._airspeed_cmd()
+            if p.min_alt_rel_m > 0.0 and self.mode in FLOOR_MODES:
+                # no altitude below the floor is asked for; below it, climb first
+                alt_cmd = max(alt_cmd, p.min_alt_rel_m + p.min_alt_margin_m)
+                if self.failsafes.below_floor:
+                    bank = 0.0
+                    phase = "floor"
             tecs_out, self._tecs = control.tecs_step(
                 alt_cmd, speed_cmd, position.alt_rel_m, estimate, self._tecs, p, dt_s
             )
@@ -307,8 +386,209 @@ class Autopilot:
             tecs_out,
             controls,
             in_air,
+            phase,
         )
         return controls
+
+    # --- take-off, landing, failsafes
+    def _on_ground(self, estimate: Estimate, position: NavPosition) -> bool:
+        """A ground start: wheels near the field, below the rotate speed, nearly still.
+
+        (A touch of the ground in flight is not one: it goes on with its item.)
+        """
+        p = self.params
+        vn, ve, _ = estimate.velocity_ned_mps
+        return (
+            wheel_height_m(position, p) < STEERING_HEIGHT_M
+            and estimate.calibrated_airspeed_mps < p.takeoff_rotate_cas_mps
+            and math.hypot(vn, ve) < TAKEOFF_START_MAX_GROUND_SPEED_MPS
+        )
+
+    def _begin_takeoff(
+        self,
+        estimate: Estimate,
+        position: NavPosition,
+        alt_rel_m: float,
+        pitch_rad: float | None,
+        seq: int | None,
+        why: str,
+        toward_ne: tuple[float, float] | None = None,
+    ) -> None:
+        self._takeoff = start_takeoff(
+            position, estimate, alt_rel_m, pitch_rad, self.params, toward_ne
+        )
+        self._takeoff_seq = seq
+        heading = math.degrees(self._takeoff.line.heading_rad) % 360.0
+        self.events.append(
+            AutopilotEvent(
+                estimate.time_s,
+                "takeoff",
+                f"runway take-off ({why}) on heading {heading:.0f} deg to {alt_rel_m:.0f} m",
+                seq,
+                {"alt_rel_m": alt_rel_m, "heading_rad": self._takeoff.line.heading_rad},
+            )
+        )
+
+    def _end_takeoff(self, time_s: float, position: NavPosition, how: str = "done") -> None:
+        self._takeoff = None
+        self._tecs = TecsState()  # the energy loops start from the climb being flown
+        self.events.append(
+            AutopilotEvent(
+                time_s,
+                "takeoff",
+                f"take-off climb {how} at {position.alt_rel_m:.0f} m",
+                self._takeoff_seq,
+                {"alt_rel_m": position.alt_rel_m},
+            )
+        )
+
+    def _start_auto_takeoff(
+        self, target: NavTarget | None, estimate: Estimate, position: NavPosition
+    ) -> None:
+        """In AUTO on the ground: a runway take-off for a NAV_TAKEOFF or before any item."""
+        if self._takeoff is not None:
+            explicit = self._takeoff_seq is not None
+            if explicit and (target is None or target.seq != self._takeoff_seq):
+                self._end_takeoff(estimate.time_s, position)  # its NAV_TAKEOFF is done
+            return
+        if target is None or target.kind is NavKind.LAND or self.executor is None:
+            return
+        if target.seq == self._takeoff_seq or not self._on_ground(estimate, position):
+            return
+        item = self.executor.items[target.seq] if target.seq is not None else None
+        if item is not None and item.command == Command.NAV_TAKEOFF:
+            pitch = math.radians(item.param1) if item.param1 > 0.0 else None
+            toward = None
+            if item.lat_deg != 0.0 or item.lon_deg != 0.0:
+                toward = self.executor.frame.to_ne(item.lat_deg, item.lon_deg)
+            self._begin_takeoff(
+                estimate, position, target.alt_rel_m, pitch, target.seq, "NAV_TAKEOFF", toward
+            )
+            return
+        alt = self.takeoff_alt_rel_m
+        if 0.0 < target.alt_rel_m < alt:
+            alt = target.alt_rel_m
+        self._begin_takeoff(estimate, position, alt, None, None, "AUTO from the ground")
+
+    def _land(
+        self, target: NavTarget, estimate: Estimate, position: NavPosition, dt_s: float
+    ) -> tuple[Controls, GuidanceOutput | None, float, float, float, float, TecsOutput | None, str]:
+        """One step of the landing of ``target`` (landing.py); disarms when stopped."""
+        p, now = self.params, estimate.time_s
+        if self._landing is None or self._landing_seq != target.seq:
+            start = target.start_ne_m if target.start_ne_m is not None else position.ne
+            approach_alt = max(self._current_alt_cmd(position), p.gear_height_m)
+            self._landing = start_landing(
+                start, target.target_ne_m, approach_alt, position.course_rad
+            )
+            self._landing_seq = target.seq
+            self.events.append(AutopilotEvent(now, "landing", "landing: approach", target.seq))
+        before = self._landing.phase
+        out = landing_step(self._landing, estimate, position, self._attitude, self._tecs, p, dt_s)
+        self._landing, self._attitude, self._tecs = out.state, out.attitude, out.tecs_state
+        if out.state.phase is not before:
+            numbers = {
+                "alt_rel_m": position.alt_rel_m,
+                "sink_mps": estimate.velocity_ned_mps[2],
+                "airspeed_mps": estimate.airspeed_mps,
+                "cross_track_m": out.state.line.cross_track_m(position.ne),
+            }
+            self.events.append(
+                AutopilotEvent(
+                    now, "landing", f"landing: {out.state.phase.value}", target.seq, numbers
+                )
+            )
+        if out.state.phase is LandPhase.STOPPED and self.executor is not None:
+            self.executor.land_complete(now, position)
+            self._collect_mission_events()
+            if self.executor.complete:
+                self.landed = True
+                self.disarm(now, force=True)
+        return (
+            out.controls,
+            out.guidance,
+            out.bank_cmd_rad,
+            out.pitch_cmd_rad,
+            out.alt_cmd_rel_m,
+            out.airspeed_cmd_mps,
+            out.tecs,
+            out.state.phase.value,
+        )
+
+    def _check_failsafes(self, estimate: Estimate, position: NavPosition, in_air: bool) -> None:
+        """Run the failsafe checks; carry out and report what they ask for."""
+        p, failsafes = self.params, self.failsafes
+        if (
+            estimate.gps_ok
+            and not failsafes.gps_lost
+            and p.fs_gcs_enable == 0
+            and p.min_alt_rel_m <= 0.0
+            and p.fence_radius_m <= 0.0
+        ):
+            return  # nothing enabled can trigger (the common case: skip the checks)
+        busy = self._takeoff is not None or self._landing is not None
+        context = FailsafeContext(
+            time_s=estimate.time_s,
+            mode_name=self.mode.name,
+            armed=self.armed,
+            in_air=in_air,
+            busy=busy,
+            floor_modes=self.mode in FLOOR_MODES,
+            last_gcs_heartbeat_s=self.last_gcs_heartbeat_s,
+        )
+        for action in self.failsafes.check(context, estimate, position):
+            self._failsafe_event(estimate.time_s, action)
+            if action.kind == "rtl" and self.mode is not Mode.RTL:
+                self._enter(Mode.RTL, estimate.time_s, "failsafe", position)
+
+    def _failsafe_event(self, time_s: float, action: FailsafeAction) -> None:
+        self.events.append(AutopilotEvent(time_s, "failsafe", action.message, None, action.numbers))
+
+    def _gps_hold(
+        self, estimate: Estimate, dt_s: float
+    ) -> tuple[GuidanceOutput | None, float, float]:
+        """GPS lost: bank [rad] holding the heading, and the altitude [m] held.
+
+        Without the GPS the estimator's roll comes from the accelerometer, which a
+        coordinated turn fools (it reads "level" in a steady bank), and a wing
+        leveller on it spirals. So the hold keeps its own roll: the estimate's roll
+        at the loss, then the gyros' Euler roll rate integrated, pulled over
+        GPS_HOLD_ROLL_TIME_S toward the bank of a coordinated turn at the measured
+        yaw rate, atan(V r / g) (a turn coordinator's reference); and its own heading,
+        a directional gyro (the estimator's magnetic heading is levelled with its
+        drifting attitude: slaving the gyro to it over 30 s turned the aircraft 10 deg
+        off; measured). The demand is the bank of a turn at r_cmd (the heading
+        error turned out over
+        HEADING_HOLD_TIME_CONSTANT_S, within GPS_HOLD_MAX_TURN_RATE_RADPS and
+        takeoff_max_bank_rad), moved into the estimate's frame by the estimate's
+        roll less the hold's. (Feeding the yaw rate back directly rings: r lags the
+        bank by about a second; measured.)
+        """
+        assert self.failsafes.gps_hold is not None
+        heading, alt = self.failsafes.gps_hold
+        p_radps, q_radps, r_radps = estimate.rates_body_radps
+        speed = max(estimate.airspeed_mps, control.MIN_CONTROL_AIRSPEED_MPS)
+        g = STANDARD_GRAVITY_MPS2
+        roll = estimate.roll_rad if self._hold_roll_rad is None else self._hold_roll_rad
+        pitch = estimate.pitch_rad
+        roll_rate = p_radps + (q_radps * math.sin(roll) + r_radps * math.cos(roll)) * math.tan(
+            pitch
+        )
+        turn_bank = math.atan(speed * r_radps / g)
+        roll += roll_rate * dt_s + min(dt_s / GPS_HOLD_ROLL_TIME_S, 1.0) * (turn_bank - roll)
+        self._hold_roll_rad = roll
+        # a directional gyro: the heading at the loss, then the Euler yaw rate integrated
+        yaw = estimate.heading_rad if self._hold_heading_rad is None else self._hold_heading_rad
+        yaw_rate = (q_radps * math.sin(roll) + r_radps * math.cos(roll)) / math.cos(pitch)
+        self._hold_heading_rad = yaw = wrap_pi(yaw + yaw_rate * dt_s)
+        error = wrap_pi(heading - yaw)
+        rate_cmd = min(
+            max(error / HEADING_HOLD_TIME_CONSTANT_S, -GPS_HOLD_MAX_TURN_RATE_RADPS),
+            GPS_HOLD_MAX_TURN_RATE_RADPS,
+        )
+        limit = self.params.takeoff_max_bank_rad
+        wanted = min(max(math.atan(speed * rate_cmd / g), -limit), limit)
+        return None, wanted + (estimate.roll_rad - roll), alt
 
     # --- parts of the step
     def _make_executor(self, frame: LocalFrame) -> None:
@@ -340,6 +620,11 @@ class Autopilot:
         previous = self.mode
         alt_now = self._current_alt_cmd(position)
         self.mode = mode
+        if self._takeoff is not None:
+            reached = position.alt_rel_m >= self._takeoff.alt_rel_m - TAKEOFF_ALT_TOLERANCE_M
+            self._end_takeoff(time_s, position, "done" if reached else f"ended by {mode.name}")
+        self._takeoff = self._landing = None
+        self._takeoff_seq = self._landing_seq = None
         if mode in STICK_MODES or previous in STICK_MODES:
             self._tecs = TecsState()  # start the energy loops afresh from the pitch flown
         if mode is Mode.RTL:
@@ -359,6 +644,11 @@ class Autopilot:
             )
         else:
             self._mode_target = None
+        estimate = self._last_estimate
+        if mode is Mode.TAKEOFF and estimate is not None and self._on_ground(estimate, position):
+            self._begin_takeoff(
+                estimate, position, self.takeoff_alt_rel_m, None, None, "TAKEOFF mode"
+            )
         change = mode.name if reason == "start" else f"{previous.name} -> {mode.name}"
         self.events.append(
             AutopilotEvent(
@@ -379,11 +669,7 @@ class Autopilot:
         """The mission's target; RTL at an RTL item or at the mission's end."""
         assert self.executor is not None
         target = self.executor.update(time_s, position)
-        for event in self.executor.events[self._mission_events_seen :]:
-            self.events.append(
-                AutopilotEvent(event.time_s, event.kind, event.message, event.seq, event.numbers)
-            )
-        self._mission_events_seen = len(self.executor.events)
+        self._collect_mission_events()
         is_rtl = (
             target is not None
             and target.seq is not None
@@ -394,6 +680,15 @@ class Autopilot:
             self._enter(Mode.RTL, time_s, reason, position)
             return self._mode_target
         return target
+
+    def _collect_mission_events(self) -> None:
+        """The executor's new events as AutopilotEvents."""
+        assert self.executor is not None
+        for event in self.executor.events[self._mission_events_seen :]:
+            self.events.append(
+                AutopilotEvent(event.time_s, event.kind, event.message, event.seq, event.numbers)
+            )
+        self._mission_events_seen = len(self.executor.events)
 
     def _guide(
         self, target: NavTarget, estimate: Estimate, position: NavPosition

@@ -39,6 +39,9 @@ CAPTURE_CROSS_TRACK_M = 5.0
 CAPTURE_NU_RAD = math.radians(3.0)
 # Held start controls until the estimator has a home and this long [s] of data.
 DEFAULT_SETTLE_S = 1.0
+# A start this close [m] above the ground and this slow [m/s] is at rest on the field.
+ON_FIELD_HEIGHT_M = 3.0
+AT_REST_SPEED_MPS = 1.0
 # The altitude/airspeed figures skip this long [s] after the autopilot starts.
 DEFAULT_HOLD_FROM_S = 1.0
 
@@ -256,6 +259,24 @@ def _cross_track(
     return math.nan, 0.0
 
 
+def default_start_controls(config: WorldConfig, params: AutopilotParams) -> Controls:
+    """What to hold before the autopilot flies: brakes on at rest on the field, else trim.
+
+    At rest: the start within ON_FIELD_HEIGHT_M of the ground, slower than
+    AT_REST_SPEED_MPS.
+    """
+    ground = config.environment.ground_alt_m
+    start = config.start
+    speed = math.sqrt(start.u_mps**2 + start.v_mps**2 + start.w_mps**2)
+    if (
+        ground is not None
+        and start.alt_m - ground < ON_FIELD_HEIGHT_M
+        and speed < AT_REST_SPEED_MPS
+    ):
+        return Controls(brake=1.0)
+    return Controls(elevator=params.trim_elevator, throttle=params.trim_throttle)
+
+
 # Log rows are stored in chunks of this many (about 10 min at 25 Hz per 16 k rows).
 LOG_CHUNK_ROWS = 4096
 
@@ -296,9 +317,7 @@ class FlightLoop:
             raise ValueError(f"record_every must be >= 1, got {record_every}")
         self.params = params
         self.home = home if home is not None else default_home(world_config)
-        self.held = initial_controls or Controls(
-            elevator=params.trim_elevator, throttle=params.trim_throttle
-        )
+        self.held = initial_controls or default_start_controls(world_config, params)
         self.world = World(world_config)
         self.dt_s = world_config.simulation.dt_s
         self.estimator = None if use_truth else Estimator(estimator_config)
@@ -414,7 +433,8 @@ def fly_mission(
     ``params`` None: ``params_for(world_config.aircraft.name)``. ``use_truth``: the
     autopilot flies on ``Estimate.from_truth`` (the sensors still run if configured);
     otherwise the world must have sensors. ``home`` None: ``default_home``.
-    ``initial_controls``: held until the estimator is ready (None: the params' trim
+    ``initial_controls``: held until the estimator is ready (None:
+    ``default_start_controls``: brakes at rest on the field, else the params' trim
     throttle and elevator). ``progress(time_s)`` is called every simulated second.
     ``record_every``: one log row per so many steps (10: 25 Hz at 250 Hz).
     A crash or a non-finite state ends the flight early (``FlightResult.error``).

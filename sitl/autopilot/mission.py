@@ -19,7 +19,7 @@ Parameters as MAVLink defines them:
 | NAV_LOITER_TURNS 18  | turns             | -               | radius [m], < 0 ccw        |
 | NAV_LOITER_TIME 19   | time [s]          | -               | radius [m], < 0 ccw        |
 | NAV_RETURN_TO_LAUNCH 20 | -              | -               | -                          |
-| NAV_LAND 21          | -                 | -               | -                          |
+| NAV_LAND 21          | -                 | -               | -  (flown by landing.py)   |
 | NAV_TAKEOFF 22       | pitch [deg]       | -               | -                          |
 | DO_JUMP 177          | target item index | repeat count (-1 forever) | -                |
 | DO_CHANGE_SPEED 178  | 0 airspeed, 1 ground speed | speed [m/s] (-1: no change) | -  |
@@ -95,6 +95,7 @@ class NavKind(Enum):
     LEG = "leg"  # a straight leg from start to target
     LOITER = "loiter"  # a circle about the target
     COURSE = "course"  # hold a ground course (a take-off climb)
+    LAND = "land"  # a landing at the target along the leg from start (glide slope, flare)
 
 
 @dataclass(frozen=True)
@@ -104,7 +105,7 @@ class NavTarget:
     kind: NavKind
     target_ne_m: Vector2
     alt_rel_m: float
-    start_ne_m: Vector2 | None = None  # LEG only
+    start_ne_m: Vector2 | None = None  # LEG and LAND only
     radius_m: float = 0.0  # acceptance (LEG) or circle (LOITER) radius
     direction: int = 1  # LOITER: +1 clockwise, -1 counter-clockwise
     course_rad: float = 0.0  # COURSE only
@@ -116,7 +117,7 @@ class MissionEvent:
     """Something the mission did at ``time_s`` [s]: kind, item index, command, message."""
 
     time_s: float
-    kind: str  # started, reached, passed, jump, speed, home, warning, rtl, complete
+    kind: str  # started, reached, passed, jump, speed, home, warning, rtl, landed, complete
     seq: int | None
     command: int | None
     message: str
@@ -188,6 +189,14 @@ class MissionExecutor:
         if self.current is None or self._done(time_s, position):
             self._advance(time_s, position)
         return self._target
+
+    def land_complete(self, time_s: float, position: NavPosition) -> None:
+        """The current NAV_LAND is done (stopped on the runway): record it, go on."""
+        if self.current is None or self.items[self.current].command != Command.NAV_LAND:
+            return
+        self._previous_ne = position.ne
+        self._event(time_s, "landed", self.current, "landed and stopped")
+        self._advance(time_s, position)
 
     # --- sequencing
     def _advance(self, time_s: float, position: NavPosition) -> None:
@@ -282,22 +291,16 @@ class MissionExecutor:
             self._target = NavTarget(
                 NavKind.COURSE, position.ne, item.alt_m, course_rad=position.course_rad, seq=seq
             )
-        elif command in (Command.NAV_WAYPOINT, Command.NAV_LAND):
-            radius = (
-                item.param2
-                if command == Command.NAV_WAYPOINT and item.param2 > 0.0
-                else self.acceptance_radius_m
-            )
+        elif command == Command.NAV_WAYPOINT:
+            radius = item.param2 if item.param2 > 0.0 else self.acceptance_radius_m
             self._target = NavTarget(
                 NavKind.LEG, point, item.alt_m, start_ne_m=start, radius_m=radius, seq=seq
             )
-            if command == Command.NAV_LAND:
-                self._event(
-                    time_s,
-                    "warning",
-                    seq,
-                    "NAV_LAND: flown to its point and altitude, no flare (not supported)",
-                )
+        elif command == Command.NAV_LAND:
+            # the field's height (the item's altitude is the ground's, 0 above home)
+            self._target = NavTarget(
+                NavKind.LAND, point, 0.0, start_ne_m=start, radius_m=0.0, seq=seq
+            )
         else:
             radius, direction = self._radius_and_direction(item)
             self._target = NavTarget(
@@ -312,6 +315,8 @@ class MissionExecutor:
         assert target is not None and self.current is not None
         item = self.items[self.current]
         seq = self.current
+        if target.kind is NavKind.LAND:
+            return False  # done when the autopilot says it has stopped (land_complete)
         if target.kind is NavKind.COURSE:
             if position.alt_rel_m >= target.alt_rel_m - TAKEOFF_ALT_TOLERANCE_M:
                 self._previous_ne = position.ne
@@ -359,8 +364,6 @@ class MissionExecutor:
             )
             self._arrived_s = time_s
             self._previous_ne = target.target_ne_m
-        if item.command == Command.NAV_LAND:
-            return False  # stays at the land point (no touchdown logic)
         hold = item.param1 if item.command == Command.NAV_WAYPOINT else 0.0
         return time_s - self._arrived_s >= hold
 

@@ -10,7 +10,7 @@ the simulator on the profile named (tests/test_autopilot_circuit.py flies them).
 """
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 
 # ArduPlane's defaults, where a value is taken from it (ArduPlane 4.x parameter list).
 ARDUPLANE_NAVL1_PERIOD_S = 17.0  # NAVL1_PERIOD
@@ -70,10 +70,43 @@ class AutopilotParams:
     acceptance_radius_m: float  # a waypoint is reached within this distance
     loiter_radius_m: float  # default loiter circle radius
     rtl_alt_rel_m: float | None  # RTL altitude above home; None: hold the current (ALT_HOLD_RTL -1)
+    # --- runway take-off (TKOFF_*): speeds are calibrated airspeeds (the stall is one)
+    gear_height_m: float = 1.2  # CG above the ground when resting on the wheels [m]
+    takeoff_rotate_cas_mps: float = 32.3  # rotate at this CAS (TKOFF_ROTATE_SPD): 1.1 x stall
+    takeoff_pitch_rad: float = math.radians(10.0)  # NAV_TAKEOFF param1 default (TKOFF_LVL_PITCH)
+    takeoff_pitch_rate_radps: float = math.radians(3.0)  # rotation: pitch demand rate limit
+    takeoff_roll_elevator: float = 0.0  # elevator on the ground roll before rotating [-1, 1]
+    takeoff_max_bank_rad: float = math.radians(10.0)  # bank limit in the take-off climb
+    takeoff_min_cas_mps: float = 35.0  # the climb lowers the nose below this CAS
+    # --- steering on the runway: rudder (nose wheel and rudder) on a runway line
+    ground_steer_kp: float = 3.0  # rudder per rad of heading error
+    ground_steer_kd: float = 1.0  # rudder per rad/s of yaw rate
+    ground_lookahead_m: float = 30.0  # heading demand atan(cross-track / lookahead) [m]
+    # --- landing (LAND_*, TECS_LAND_*): glide slope, flare, rollout
+    land_glide_slope_rad: float = math.radians(4.0)  # approach path angle
+    land_approach_cas_mps: float = 38.0  # approach CAS (TECS_LAND_ARSPD): 1.3 x stall
+    land_flare_height_m: float = 6.0  # flare below this wheel height (LAND_FLARE_ALT) [m]
+    land_flare_sink_mps: float = 0.4  # sink rate aimed at in the flare (TECS_LAND_SINK)
+    land_flare_pitch_max_rad: float = math.radians(10.0)  # pitch limit in the flare
+    land_max_bank_rad: float = math.radians(10.0)  # bank limit below twice the flare height
+    land_touchdown_height_m: float = 0.3  # wheels this low [m] count as touched down
+    land_brake: float = 1.0  # wheel brakes in the rollout [0, 1]
+    land_brake_delay_s: float = 2.0  # brakes this long after touchdown (nose wheel down) [s]
+    land_stopped_speed_mps: float = 0.5  # ground speed [m/s] below which the rollout is done
+    # --- failsafes (FS_GCS_ENABL, FS_LONG_TIMEOUT, FENCE_RADIUS, FENCE_ALT_MIN)
+    fs_gcs_enable: int = 0  # ground-station heartbeat loss: 0 continue, 1 RTL
+    fs_gcs_timeout_s: float = 20.0  # heartbeat silence before the GCS failsafe [s]
+    min_alt_rel_m: float = 0.0  # altitude floor above home in AUTO/RTL/LOITER/GUIDED; 0: off
+    min_alt_margin_m: float = 10.0  # climb this far above the floor before going on [m]
+    fence_radius_m: float = 0.0  # geofence circle about home; 0: off (FENCE_RADIUS)
 
     def __post_init__(self) -> None:
         """Refuse limits that cannot hold (ValueError)."""
-        problems = []
+        problems = [
+            f"{f.name} is not a finite number"
+            for f in fields(self)
+            if isinstance(getattr(self, f.name), float) and not math.isfinite(getattr(self, f.name))
+        ]
         if not 0.0 < self.max_bank_rad < math.radians(80.0):
             problems.append("max_bank_rad outside (0, 80 deg)")
         if not self.pitch_min_rad < 0.0 < self.pitch_max_rad:
@@ -88,8 +121,57 @@ class AutopilotParams:
             problems.append("L1 period and damping must be positive")
         if self.acceptance_radius_m <= 0.0 or self.loiter_radius_m <= 0.0:
             problems.append("acceptance and loiter radii must be positive")
+        problems.extend(self._ground_problems())
         if problems:
             raise ValueError(f"autopilot params {self.profile!r}: " + "; ".join(problems))
+
+    def _ground_problems(self) -> list[str]:
+        """The take-off, landing and failsafe fields that cannot hold."""
+        problems = []
+        if self.gear_height_m < 0.0:
+            problems.append("gear_height_m must be >= 0")
+        if self.takeoff_rotate_cas_mps <= 0.0 or self.takeoff_min_cas_mps <= 0.0:
+            problems.append("takeoff_rotate_cas_mps and takeoff_min_cas_mps must be positive")
+        if not 0.0 < self.takeoff_pitch_rad <= self.pitch_max_rad:
+            problems.append("takeoff_pitch_rad outside (0, pitch_max_rad]")
+        if self.takeoff_pitch_rate_radps <= 0.0:
+            problems.append("takeoff_pitch_rate_radps must be positive")
+        if not -1.0 <= self.takeoff_roll_elevator <= 1.0:
+            problems.append("takeoff_roll_elevator outside [-1, 1]")
+        for name in ("takeoff_max_bank_rad", "land_max_bank_rad"):
+            if not 0.0 < getattr(self, name) <= self.max_bank_rad:
+                problems.append(f"{name} outside (0, max_bank_rad]")
+        if self.ground_steer_kp < 0.0 or self.ground_steer_kd < 0.0:
+            problems.append("ground steering gains must be >= 0")
+        if self.ground_lookahead_m <= 0.0:
+            problems.append("ground_lookahead_m must be positive")
+        if not 0.0 < self.land_glide_slope_rad < math.radians(15.0):
+            problems.append("land_glide_slope_rad outside (0, 15 deg)")
+        if self.land_approach_cas_mps <= 0.0:
+            problems.append("land_approach_cas_mps must be positive")
+        if self.land_flare_height_m <= self.land_touchdown_height_m:
+            problems.append("land_flare_height_m must exceed land_touchdown_height_m")
+        if self.land_touchdown_height_m <= 0.0 or self.land_flare_sink_mps <= 0.0:
+            problems.append("land_touchdown_height_m and land_flare_sink_mps must be positive")
+        if not 0.0 < self.land_flare_pitch_max_rad <= self.pitch_max_rad:
+            problems.append("land_flare_pitch_max_rad outside (0, pitch_max_rad]")
+        if not 0.0 <= self.land_brake <= 1.0:
+            problems.append("land_brake outside [0, 1]")
+        if self.land_brake_delay_s < 0.0 or self.land_stopped_speed_mps <= 0.0:
+            problems.append("land_brake_delay_s must be >= 0 and land_stopped_speed_mps > 0")
+        if self.fs_gcs_enable not in (0, 1):
+            problems.append("fs_gcs_enable must be 0 (continue) or 1 (RTL)")
+        if self.fs_gcs_timeout_s <= 0.0:
+            problems.append("fs_gcs_timeout_s must be positive")
+        if self.min_alt_rel_m < 0.0 or self.min_alt_margin_m < 0.0:
+            problems.append("min_alt_rel_m and min_alt_margin_m must be >= 0 (0: off)")
+        if self.fence_radius_m < 0.0:
+            problems.append("fence_radius_m must be >= 0 (0: off)")
+        elif 0.0 < self.fence_radius_m <= self.loiter_radius_m + self.acceptance_radius_m:
+            problems.append(
+                "fence_radius_m must exceed the RTL loiter (loiter + acceptance radius)"
+            )
+        return problems
 
 
 # c172: the JSBSim-matched Cessna 172 (sitl/aircraft/c172.toml) at 50 m/s TAS. Trim
