@@ -189,3 +189,29 @@ def controls_from_channels(
         throttle=_clip(values.get(f.THROTTLE, 0.0), 0.0),
         brake=_clip(brake, 0.0),
     )
+
+
+def channels_from_controls(actuator_map: ActuatorMap, controls: Controls) -> list[float]:
+    """16 autopilot outputs from the book's Controls: the inverse of controls_from_channels.
+
+    Each mapped channel carries its control divided by the channel's signed gain (both
+    ailerons the one aileron, each with its sign; flaps and unused channels 0), clipped
+    to the outputs' range [-1, 1] (servos; the motor's 0..1 stays within it). The
+    brake has no channel in the map and is not sent. ``controls_from_channels`` of
+    the result gives ``controls`` back (brake 0) whenever no channel was clipped.
+    """
+    f = ActuatorFunction
+    wanted = {
+        f.AILERON_LEFT: controls.aileron,
+        f.AILERON_RIGHT: controls.aileron,
+        f.ELEVATOR: controls.elevator,
+        f.RUDDER: controls.rudder,
+        f.THROTTLE: controls.throttle,
+    }
+    channels = [0.0] * N_CHANNELS
+    for channel in actuator_map.channels:
+        value = wanted.get(channel.function)
+        if value is None or channel.gain == 0.0:
+            continue
+        channels[channel.index] = _clip(value / channel.gain, -1.0)
+    return channels
