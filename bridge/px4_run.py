@@ -14,10 +14,11 @@ import os
 import sys
 import time
 from dataclasses import dataclass, replace
-from typing import IO
+from typing import IO, TYPE_CHECKING
 
 from bridge.hil_messages import SensorLatch, hil_gps, hil_sensor, hil_state_quaternion
 from bridge.px4_link import BASE_PORT, DEFAULT_BAUD, Px4DisconnectedError, Px4Link
+from bridge.record_format import float32_controls
 from sitl.actuators import NonFiniteControlsError, controls_from_channels
 from sitl.aircraft import AircraftProfile, load_aircraft
 from sitl.environment import Environment
@@ -26,6 +27,9 @@ from sitl.sensors import GpsReading, SensorSuiteConfig
 from sitl.simulation import SITL_DT_S, CrashError, NonFiniteStateError, SimulationConfig
 from sitl.state import Controls
 from sitl.world import World, WorldConfig
+
+if TYPE_CHECKING:
+    from bridge.recorder import TlogRecorder
 
 # Default home: Albuquerque Double Eagle II (KAEG), runway 04, WGS-84.
 HOME_LAT_DEG = 35.1452
@@ -68,6 +72,7 @@ class FlyRequest:
     lockstep_timeout_s: float = LOCKSTEP_TIMEOUT_S
     device: str | None = None  # serial device for HITL instead of the TCP server
     baud: int = DEFAULT_BAUD
+    record: str | None = None  # tlog path (bridge.recorder): config, controls, truth, events
 
 
 def parse_device(text: str) -> tuple[str, int]:
@@ -134,20 +139,44 @@ def fly(request: FlyRequest, out: IO[str] | None = None) -> int:
         _say(out, f"sitl: listening for PX4 on {link.host}:{link.port}")
     if not request.air_start and request.field_elevation_m > HIGH_FIELD_M:
         _say(out, HIGH_FIELD_HINT.format(elevation=request.field_elevation_m))
+    recorder = None
+    if request.record is not None:
+        from bridge.recorder import TlogRecorder
+
+        try:
+            recorder = TlogRecorder(request.record, world.config, extra={"autopilot": "px4"})
+        except OSError as error:
+            link.close()
+            raise ValueError(f"--record {request.record}: {error.strerror or error}") from None
+        _say(out, f"sitl: recording to {request.record}")
     try:
         link.accept()
         _say(out, "sitl: PX4 connected")
-        ended = _loop(request, world, link, controls, out)
+        ended = _loop(request, world, link, controls, out, recorder)
     finally:
         link.close()
+        if recorder is not None:
+            recorder.close()
     _say(out, f"sitl: stats {link.stats.line()}")
     return ended
 
 
 def _loop(
-    request: FlyRequest, world: World, link: Px4Link, controls: Controls, out: IO[str]
+    request: FlyRequest,
+    world: World,
+    link: Px4Link,
+    controls: Controls,
+    out: IO[str],
+    recorder: "TlogRecorder | None" = None,
 ) -> int:
-    """Step, send, pace, wait; returns the exit status."""
+    """Step, send, pace, wait; returns the exit status.
+
+    With a recorder, each step's controls, the truth at its rate and the world's
+    events go to the tlog; the controls flown are then float32-rounded (as PX4 sent
+    them and as the tlog carries them) so that the recording replays exactly.
+    """
+    if recorder is not None:
+        controls = float32_controls(controls)
     latch = SensorLatch()
     dt_s = world.config.simulation.dt_s
     actuator_map = request.aircraft.actuators
@@ -161,6 +190,8 @@ def _loop(
         while request.duration_s is None or world.time_s < request.duration_s - 0.5 * dt_s:
             readings = world.step(controls)
             steps += 1
+            if recorder is not None:
+                recorder.record_world(world, controls)
             latch.update(readings)
             now_s = world.time_s
             answers_before = link.stats.actuator_controls
@@ -193,6 +224,8 @@ def _loop(
                 applied = link.stats.actuator_controls
                 try:
                     controls = controls_from_channels(actuator_map, link.channels)
+                    if recorder is not None:
+                        controls = float32_controls(controls)
                 except NonFiniteControlsError as error:
                     link.stats.rejected_controls += 1
                     if link.stats.rejected_controls == 1:
@@ -245,5 +278,6 @@ def fly_from_args(args: argparse.Namespace) -> int:
         lockstep_timeout_s=args.lockstep_timeout,
         device=device,
         baud=baud,
+        record=getattr(args, "record", None),
     )
     return fly(request)
