@@ -7,10 +7,18 @@
                   [--wind SPEED@FROM_DEG] [--turbulence light|moderate|severe]
                   [--runway] [--field-elevation M] [--sensors FILE] [--sensor-config FILE]
                   [--fail NAME[=VALUE]@T ...] [--seed N]
+    sitl fly [--autopilot builtin] [--mission FILE] [--aircraft NAME] [--speed 1|N|max]
+             [--duration S] [--seed N] [--wind SPEED@FROM_DEG] [--turbulence LEVEL]
+             [--fail NAME[=VALUE]@T ...] [--record FILE.tlog] [--summary FILE.json]
+             [--truth] [--gcs URL ...] [--sdk URL ...] [--no-mavlink] [--sysid N]
+             [--identity ardupilot|generic|px4] [--air-start | --runway] [--mqtt URL ...]
     sitl fly --autopilot px4 [--aircraft NAME] [--instance N] [--port P] [--bind HOST]
-             [--device /dev/ttyX[:BAUD]] [--air-start] [--speed 1|N|max]
+             [--device /dev/ttyX[:BAUD]] [--air-start] [--speed 1|N|max] [--record FILE]
              [--duration S] [--seed N] [--lockstep-timeout S]
              [--lat DEG --lon DEG --heading DEG --field-elevation M]
+    sitl autopilot --connect tcp:HOST:PORT [--mission FILE] [--truth] [--summary FILE]
+    sitl replay FILE.tlog --check [--tolerance-m M] | --gcs URL [--speed N|max]
+    sitl report FILE.tlog -o DIR
     sitl aircraft list
     sitl aircraft show NAME
 
@@ -138,13 +146,7 @@ def build_parser() -> argparse.ArgumentParser:
     show = which.add_parser("show", help="one profile with units and sources")
     show.add_argument("name")
     for module in EXTENSIONS:
-        try:
-            extension = importlib.import_module(module)
-        except ModuleNotFoundError as error:
-            if error.name != module:
-                raise
-            continue  # not written yet (during development)
-        extension.register(commands)
+        importlib.import_module(module).register(commands)
     return parser
 
 
