@@ -311,7 +311,17 @@ def test_fuzzed_messages_never_break_the_vehicle(vehicle):
             if target in fields and rng.random() < 0.8:
                 fields[target] = 1 if target != "target_component" else rng.choice([0, 1])
         mav.send(cls(**fields))
-    gcs.mav.ping_send(7, 77, 0, 0)
-    gcs.wait("PING", lambda m: m.seq == 77)  # (answered even if the fuzz crashed the aircraft)
+    # the fuzz may have asked for floods of telemetry (huge message rates) that fill the
+    # client's UDP buffer and lose datagrams: ping as a client does, again until answered
+    # (answered even if the fuzz crashed the aircraft)
+    for seq in range(77, 87):
+        gcs.mav.ping_send(7, seq, 0, 0)
+        try:
+            gcs.wait("PING", lambda m, seq=seq: m.seq == seq, timeout_s=2.0)
+            break
+        except AssertionError:
+            continue
+    else:
+        raise AssertionError("the vehicle answered none of 10 PINGs after the fuzz")
     assert harness.error is None and harness.vehicle.stats.errors == 0
     print("fuzz: vehicle stats", harness.vehicle.stats.line(), "flight:", harness.loop.error)
