@@ -108,6 +108,13 @@ def first_event(flight: RunwayFlight, kind: str):
     return next(e for e in flight.events if e.kind == kind)
 
 
+def landing_touchdowns(flight: RunwayFlight) -> list:
+    """The touchdowns of the landing (after its approach began): a wheel may touch
+    again as the aircraft lifts off in a crosswind, and that is not the landing."""
+    approach = next(e for e in flight.loop.autopilot.events if e.kind == "landing")
+    return [e for e in flight.events if e.kind == "touchdown" and e.time_s > approach.time_s]
+
+
 def test_every_item_is_flown_and_the_mission_ends_landed_and_disarmed(flight):
     pilot = flight.loop.autopilot
     assert flight.loop.error is None
@@ -144,7 +151,7 @@ def test_runway_takeoff_holds_the_centreline(flight):
 def test_landing_on_the_centreline_with_a_gentle_touchdown(flight):
     kinds = {e.kind for e in flight.events}
     assert "crash" not in kinds
-    touchdowns = [e for e in flight.events if e.kind == "touchdown"]
+    touchdowns = landing_touchdowns(flight)
     assert touchdowns and all("heavy" not in e.message for e in touchdowns)
     first = touchdowns[0]
     sink = first.numbers["sink_rate_mps"]

@@ -7,7 +7,13 @@ Measured in the comments; one flight of about 490 s, 20-40 s of wall time.
 """
 
 import pytest
-from test_autopilot_runway import RunwayFlight, first_event, fly_runway_circuit, sample_at
+from test_autopilot_runway import (
+    RunwayFlight,
+    first_event,
+    fly_runway_circuit,
+    landing_touchdowns,
+    sample_at,
+)
 
 from sitl.wind import SteadyWind
 
@@ -25,7 +31,7 @@ def test_crosswind_takeoff_and_landing_stay_near_the_centreline(flight):
     roll = [row for row in flight.samples if row[0] <= liftoff.time_s]
     print(f"\nroll: max |offset| {max(abs(r[2]) for r in roll):.2f} m")
     assert max(abs(r[2]) for r in roll) < 10.0  # measured 6.6 m: weathervaning as it lifts
-    touchdowns = [e for e in flight.events if e.kind == "touchdown"]
+    touchdowns = landing_touchdowns(flight)
     assert "crash" not in {e.kind for e in flight.events}
     assert all("heavy" not in e.message for e in touchdowns)
     first = touchdowns[0]

@@ -122,13 +122,12 @@ def test_ground_steering_turns_toward_the_runway_line():
 
 def test_the_glide_path_aims_at_the_land_point_and_never_climbs():
     p = C172_PARAMS
-    state = start_landing((-6000.0, 0.0), (0.0, 0.0), 300.0, 0.0)
+    field = 2.7  # the estimate's CG height at rest on the runway (a barometer 1.5 m high)
+    state = start_landing((-6000.0, 0.0), (0.0, 0.0), 300.0, 0.0, field)
     slope = math.tan(p.land_glide_slope_rad)
-    assert glide_path_alt_rel_m(state, (-1000.0, 0.0), p) == pytest.approx(
-        p.gear_height_m + 1000.0 * slope
-    )
+    assert glide_path_alt_rel_m(state, (-1000.0, 0.0), p) == pytest.approx(field + 1000.0 * slope)
     assert glide_path_alt_rel_m(state, (-6000.0, 0.0), p) == 300.0  # capped
-    assert glide_path_alt_rel_m(state, (50.0, 0.0), p) == p.gear_height_m  # past it
+    assert glide_path_alt_rel_m(state, (50.0, 0.0), p) == field  # past it
 
 
 def test_takeoff_and_landing_parameters_are_validated():

@@ -44,7 +44,6 @@ from sitl.autopilot.mission import (
 )
 from sitl.autopilot.params import AutopilotParams
 from sitl.autopilot.takeoff import (
-    STEERING_HEIGHT_M,
     TakeoffPhase,
     TakeoffState,
     start_takeoff,
@@ -55,6 +54,10 @@ from sitl.autopilot.takeoff import (
 from sitl.constants import STANDARD_GRAVITY_MPS2
 from sitl.state import Controls
 
+# A start counts as on the ground below this wheel height [m] (and below the rotate
+# speed, nearly still): the barometer may read a few metres off at rest (2-3 m seen),
+# and nothing that slow is flying.
+GROUND_START_MAX_HEIGHT_M = 10.0
 # Above this height over home [m] (or faster than the minimum airspeed) the vehicle
 # counts as in the air: disarming is refused and EXTENDED_SYS_STATE says "in air".
 IN_AIR_HEIGHT_M = 5.0
@@ -167,6 +170,8 @@ class Autopilot:
         self._pending_mode: Mode | None = mode
         self._last_position: NavPosition | None = None
         self._last_estimate: Estimate | None = None
+        # the estimate's height above home at rest on the field [m] (None: not measured)
+        self._field_alt_rel_m: float | None = None
         self._takeoff: TakeoffState | None = None
         self._takeoff_seq: int | None = None  # the NAV_TAKEOFF (or item) it flies for
         self._landing: LandingState | None = None
@@ -332,6 +337,7 @@ class Autopilot:
             out = takeoff_step(self._takeoff, estimate, position, self._attitude, p, dt_s)
             self._attitude = out.attitude
             self._takeoff = out.state
+            self._field_alt_rel_m = out.state.ground_alt_rel_m  # the runway, as measured
             controls, guide, bank, pitch = (
                 out.controls,
                 out.guidance,
@@ -399,7 +405,7 @@ class Autopilot:
         p = self.params
         vn, ve, _ = estimate.velocity_ned_mps
         return (
-            wheel_height_m(position, p) < STEERING_HEIGHT_M
+            wheel_height_m(position, p) < GROUND_START_MAX_HEIGHT_M
             and estimate.calibrated_airspeed_mps < p.takeoff_rotate_cas_mps
             and math.hypot(vn, ve) < TAKEOFF_START_MAX_GROUND_SPEED_MPS
         )
@@ -478,8 +484,9 @@ class Autopilot:
         if self._landing is None or self._landing_seq != target.seq:
             start = target.start_ne_m if target.start_ne_m is not None else position.ne
             approach_alt = max(self._current_alt_cmd(position), p.gear_height_m)
+            field = p.gear_height_m if self._field_alt_rel_m is None else self._field_alt_rel_m
             self._landing = start_landing(
-                start, target.target_ne_m, approach_alt, position.course_rad
+                start, target.target_ne_m, approach_alt, position.course_rad, field
             )
             self._landing_seq = target.seq
             self.events.append(AutopilotEvent(now, "landing", "landing: approach", target.seq))

@@ -38,7 +38,6 @@ from sitl.autopilot.takeoff import (
     LINE_LENGTH_M,
     RunwayLine,
     ground_steering_rudder,
-    wheel_height_m,
 )
 from sitl.state import Controls
 
@@ -47,6 +46,15 @@ FLARE_PITCH_KP_RAD_PER_MPS = math.radians(4.0)
 FLARE_PITCH_KI_RAD_PER_M = math.radians(3.0)
 # The flare's sink at its start is taken at least this [m/s] (its time constant finite).
 MIN_FLARE_START_SINK_MPS = 0.5
+# In the flare, a sink under this [m/s] for this long [s] while the wheels read under
+# this height [m] means the runway carries the aircraft (the flare never asks for less
+# than land_flare_sink_mps, 0.4 m/s by default).
+ON_RUNWAY_SINK_MPS = 0.15
+ON_RUNWAY_LEVEL_S = 1.0
+ON_RUNWAY_MAX_HEIGHT_M = 3.0
+# The estimate's height may be this far [m] off after a flight (0.9-1.5 m seen at rest
+# after landing): only this far below the touchdown height is the aircraft surely down.
+ON_RUNWAY_HEIGHT_DOUBT_M = 2.0
 # Below this many flare heights the bank is limited to land_max_bank_rad.
 LOW_BANK_FLARE_HEIGHTS = 2.0
 
@@ -66,11 +74,15 @@ class LandingState:
 
     line: RunwayLine
     approach_alt_rel_m: float  # the glide path never asks for more [m above home]
+    # the estimate's CG height above home [m] at rest on the field (measured at the
+    # take-off roll; gear_height_m after an air start): wheel heights are taken from it
+    field_alt_rel_m: float = math.nan
     phase: LandPhase = LandPhase.APPROACH
     flare_start_sink_mps: float = 0.0
     flare_pitch_base_rad: float = 0.0
     flare_integrator_rad: float = 0.0
     touchdown_s: float | None = None
+    level_since_s: float | None = None  # in the flare, no sink since then [s]
 
 
 @dataclass(frozen=True)
@@ -90,12 +102,19 @@ class LandingOutput:
 
 
 def start_landing(
-    start_ne: Vector2, land_ne: Vector2, approach_alt_rel_m: float, course_rad: float
+    start_ne: Vector2,
+    land_ne: Vector2,
+    approach_alt_rel_m: float,
+    course_rad: float,
+    field_alt_rel_m: float,
 ) -> LandingState:
-    """A landing at ``land_ne`` [m] along the leg from ``start_ne`` (or the course if none)."""
+    """A landing at ``land_ne`` [m] along the leg from ``start_ne`` (or the course if none).
+
+    ``field_alt_rel_m``: the estimate's CG height above home at rest on the field [m].
+    """
     dn, de = land_ne[0] - start_ne[0], land_ne[1] - start_ne[1]
     heading = math.atan2(de, dn) if math.hypot(dn, de) > 1.0 else course_rad
-    return LandingState(RunwayLine(land_ne, heading), approach_alt_rel_m)
+    return LandingState(RunwayLine(land_ne, heading), approach_alt_rel_m, field_alt_rel_m)
 
 
 def glide_path_alt_rel_m(
@@ -103,7 +122,7 @@ def glide_path_alt_rel_m(
 ) -> float:
     """The glide path's CG height above home [m] here (module docstring)."""
     before = max(0.0, -state.line.along_m(position_ne))
-    path = params.gear_height_m + before * math.tan(params.land_glide_slope_rad)
+    path = state.field_alt_rel_m + before * math.tan(params.land_glide_slope_rad)
     return min(path, state.approach_alt_rel_m)
 
 
@@ -126,7 +145,7 @@ def landing_step(
     """The controls of one step of a landing (module docstring)."""
     p = params
     now = estimate.time_s
-    height = wheel_height_m(position, p)
+    height = position.alt_rel_m - state.field_alt_rel_m  # the wheels above the field
     vn, ve, vd = estimate.velocity_ned_mps
     ground_speed = math.hypot(vn, ve)
     speed_cmd = approach_airspeed_mps(estimate, p)
@@ -138,8 +157,19 @@ def landing_step(
             flare_start_sink_mps=max(vd, MIN_FLARE_START_SINK_MPS),
             flare_pitch_base_rad=estimate.pitch_rad,
         )
-    if state.phase is LandPhase.FLARE and height < p.land_touchdown_height_m:
-        state = replace(state, phase=LandPhase.ROLLOUT, touchdown_s=now)
+    if state.phase is LandPhase.FLARE:
+        # the wheels are down below the touchdown height, or when the sink has stayed
+        # near zero although the flare asks for land_flare_sink_mps: the runway carries
+        # the weight (the estimate's height may be a metre off after a long flight)
+        level = vd < ON_RUNWAY_SINK_MPS and height < ON_RUNWAY_MAX_HEIGHT_M
+        since = (state.level_since_s if state.level_since_s is not None else now) if level else None
+        state = replace(state, level_since_s=since)
+        on_runway = since is not None and now - since >= ON_RUNWAY_LEVEL_S
+        # (the height alone is not trusted: an estimate reading a metre low would end
+        # the flare in the air and drop the nose)
+        below = height < p.land_touchdown_height_m - ON_RUNWAY_HEIGHT_DOUBT_M
+        if on_runway or below:
+            state = replace(state, phase=LandPhase.ROLLOUT, touchdown_s=now)
     if state.phase is LandPhase.ROLLOUT and ground_speed < p.land_stopped_speed_mps:
         state = replace(state, phase=LandPhase.STOPPED)
 
@@ -159,7 +189,7 @@ def landing_step(
             brake=p.land_brake if braking else 0.0,
         )
         return LandingOutput(
-            controls, 0.0, estimate.pitch_rad, p.gear_height_m, 0.0, None, None, state,
+            controls, 0.0, estimate.pitch_rad, state.field_alt_rel_m, 0.0, None, None, state,
             attitude, tecs_state,
         )  # fmt: skip
 
@@ -210,7 +240,7 @@ def landing_step(
         controls = replace(
             controls, rudder=ground_steering_rudder(state.line, position.ne, estimate, p)
         )
-    alt_cmd = p.gear_height_m + p.land_flare_height_m * sink_dem / state.flare_start_sink_mps
+    alt_cmd = state.field_alt_rel_m + p.land_flare_height_m * sink_dem / state.flare_start_sink_mps
     return LandingOutput(
         controls, bank, pitch_cmd, alt_cmd, speed_cmd, guide, None, state, attitude, tecs_state
     )

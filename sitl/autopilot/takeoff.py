@@ -40,6 +40,10 @@ STEERING_HEIGHT_M = 1.0
 SLOW_PITCH_GAIN_RAD_PER_MPS = math.radians(1.0)
 # Below this pitch demand [rad] the climb does not go (level, speed building).
 MIN_CLIMB_PITCH_RAD = 0.0
+# While the wheels are on the runway the pitch demand stays below this [rad]: the
+# c172's tail skid (JSBSim c172p TAIL_SKID, 3.74 m behind and 0.67 m above the CG)
+# touched at 10.2 deg of pitch on the roll (seen here with a 10 deg rotation).
+GROUND_PITCH_MAX_RAD = math.radians(8.0)
 # A NAV_TAKEOFF's position sets the runway direction when at least this far [m] and
 # within this angle [rad] of the heading (else it is not a runway direction).
 MIN_TOWARD_DISTANCE_M = 100.0
@@ -110,6 +114,22 @@ class TakeoffState:
     pitch_cmd_rad: float = 0.0  # the rate-limited pitch demand of the climb
     rotated_at_s: float | None = None
     started_at_s: float = 0.0
+    # the estimate's height above home [m] at rest when the roll began: the wheels'
+    # height is measured from it (ArduPlane zeroes its barometer on the ground too),
+    # so a barometer reading a few metres off does not hide the runway
+    # (averaged over the ground roll: the estimator has only just settled at its start)
+    ground_alt_rel_m: float = 0.0
+    ground_samples: int = 1
+
+    def wheel_height_m(self, position: NavPosition) -> float:
+        """Height of the wheels above the runway [m], from the height on the roll."""
+        return position.alt_rel_m - self.ground_alt_rel_m
+
+    def on_the_roll(self, position: NavPosition) -> "TakeoffState":
+        """The state with this ground-roll height in the runway's mean height."""
+        n = self.ground_samples + 1
+        mean = self.ground_alt_rel_m + (position.alt_rel_m - self.ground_alt_rel_m) / n
+        return replace(self, ground_alt_rel_m=mean, ground_samples=n)
 
 
 @dataclass(frozen=True)
@@ -156,7 +176,13 @@ def start_takeoff(
     pitch = params.takeoff_pitch_rad if pitch_rad is None or pitch_rad <= 0.0 else pitch_rad
     pitch = min(pitch, params.pitch_max_rad)
     line = RunwayLine(position.ne, runway_heading_rad(position, estimate, toward_ne))
-    return TakeoffState(line, alt_rel_m, pitch, started_at_s=estimate.time_s)
+    return TakeoffState(
+        line,
+        alt_rel_m,
+        pitch,
+        started_at_s=estimate.time_s,
+        ground_alt_rel_m=position.alt_rel_m,
+    )
 
 
 def wheel_height_m(position: NavPosition, params: AutopilotParams) -> float:
@@ -179,6 +205,7 @@ def takeoff_step(
     if state.phase is TakeoffPhase.ROLL and cas >= p.takeoff_rotate_cas_mps:
         state = replace(state, phase=TakeoffPhase.CLIMB, rotated_at_s=now)
     if state.phase is TakeoffPhase.ROLL:
+        state = state.on_the_roll(position)
         aileron, attitude = control.roll_step(0.0, estimate, attitude, p, dt_s)
         rudder = ground_steering_rudder(state.line, position.ne, estimate, p)
         controls = Controls(
@@ -191,6 +218,9 @@ def takeoff_step(
     # the climb: pitch to the take-off pitch (lowered when slow), L1 on the line
     slow = max(0.0, p.takeoff_min_cas_mps - cas)
     target_pitch = max(MIN_CLIMB_PITCH_RAD, state.pitch_rad - SLOW_PITCH_GAIN_RAD_PER_MPS * slow)
+    on_wheels = state.wheel_height_m(position) < STEERING_HEIGHT_M
+    if on_wheels:
+        target_pitch = min(target_pitch, GROUND_PITCH_MAX_RAD)
     step = p.takeoff_pitch_rate_radps * dt_s
     previous = state.pitch_cmd_rad if state.rotated_at_s != now else estimate.pitch_rad
     pitch_cmd = min(max(target_pitch, previous - step), previous + step)
@@ -206,7 +236,6 @@ def takeoff_step(
     )
     bank = control.bank_for_lateral_accel_rad(guide.lateral_accel_mps2, estimate, p)
     bank = min(max(bank, -p.takeoff_max_bank_rad), p.takeoff_max_bank_rad)
-    on_wheels = wheel_height_m(position, p) < STEERING_HEIGHT_M
     if on_wheels:
         bank = 0.0
     controls, attitude = control.attitude_step(
