@@ -63,7 +63,7 @@ from sitl import frames
 from sitl.actuators import N_CHANNELS, channels_from_controls
 from sitl.aircraft import AircraftProfile
 from sitl.autopilot.autopilot import Autopilot, Mode
-from sitl.autopilot.estimator import Estimate, Estimator, geodetic_to_north_east
+from sitl.autopilot.estimator import Estimate, Estimator
 from sitl.autopilot.flight import (
     C_ACTIVE,
     C_AILERON,
@@ -201,26 +201,17 @@ def estimate_from_state(state: HilState, home_lat_lon_deg: tuple[float, float]) 
 
     The calibrated airspeed is the indicated (equivalent) airspeed the message carries.
     """
-    roll, pitch, heading = frames.quaternion_to_euler(*state.quaternion)
-    north, east = geodetic_to_north_east(
-        state.lat_deg, state.lon_deg, home_lat_lon_deg, state.alt_msl_m
-    )
-    return Estimate(
+    return Estimate.exact(
         time_s=state.time_s,
         quaternion=state.quaternion,
-        roll_rad=roll,
-        pitch_rad=pitch,
-        heading_rad=frames.wrap_pi(heading),
         rates_body_radps=state.angular_rate_body_radps,
         lat_deg=state.lat_deg,
         lon_deg=state.lon_deg,
         alt_msl_m=state.alt_msl_m,
-        north_m=north,
-        east_m=east,
         velocity_ned_mps=state.velocity_ned_mps,
         airspeed_mps=state.true_airspeed_mps,
         calibrated_airspeed_mps=state.indicated_airspeed_mps,
-        gps_ok=True,
+        home_lat_lon_deg=home_lat_lon_deg,
     )
 
 

@@ -234,25 +234,53 @@ class Estimate:
         cls, truth: Truth, home_lat_lon_deg: tuple[float, float] | None = None
     ) -> "Estimate":
         """The ground truth as an Estimate; north/east from ``home`` (default: here)."""
-        home = home_lat_lon_deg or (truth.lat_deg, truth.lon_deg)
-        roll, pitch, heading = frames.quaternion_to_euler(*truth.quaternion)
-        north, east = geodetic_to_north_east(truth.lat_deg, truth.lon_deg, home, truth.alt_msl_m)
-        calibrated = atmosphere.calibrated_airspeed_mps(truth.impact_pressure_pa)
-        return cls(
+        return cls.exact(
             time_s=truth.time_s,
             quaternion=truth.quaternion,
-            roll_rad=roll,
-            pitch_rad=pitch,
-            heading_rad=frames.wrap_pi(heading),
             rates_body_radps=truth.angular_rate_body_radps,
             lat_deg=truth.lat_deg,
             lon_deg=truth.lon_deg,
             alt_msl_m=truth.alt_msl_m,
-            north_m=north,
-            east_m=east,
             velocity_ned_mps=truth.velocity_ned_mps,
             airspeed_mps=truth.true_airspeed_mps,
-            calibrated_airspeed_mps=calibrated,
+            calibrated_airspeed_mps=atmosphere.calibrated_airspeed_mps(truth.impact_pressure_pa),
+            home_lat_lon_deg=home_lat_lon_deg,
+        )
+
+    @classmethod
+    def exact(
+        cls,
+        *,
+        time_s: float,
+        quaternion: tuple[float, float, float, float],
+        rates_body_radps: tuple[float, float, float],
+        lat_deg: float,
+        lon_deg: float,
+        alt_msl_m: float,
+        velocity_ned_mps: tuple[float, float, float],
+        airspeed_mps: float,
+        calibrated_airspeed_mps: float,
+        home_lat_lon_deg: tuple[float, float] | None = None,
+    ) -> "Estimate":
+        """A known state as an Estimate (body -> NED quaternion w x y z, SI units)."""
+        home = home_lat_lon_deg or (lat_deg, lon_deg)
+        roll, pitch, heading = frames.quaternion_to_euler(*quaternion)
+        north, east = geodetic_to_north_east(lat_deg, lon_deg, home, alt_msl_m)
+        return cls(
+            time_s=time_s,
+            quaternion=quaternion,
+            roll_rad=roll,
+            pitch_rad=pitch,
+            heading_rad=frames.wrap_pi(heading),
+            rates_body_radps=rates_body_radps,
+            lat_deg=lat_deg,
+            lon_deg=lon_deg,
+            alt_msl_m=alt_msl_m,
+            north_m=north,
+            east_m=east,
+            velocity_ned_mps=velocity_ned_mps,
+            airspeed_mps=airspeed_mps,
+            calibrated_airspeed_mps=calibrated_airspeed_mps,
             gps_ok=True,
         )
 
