@@ -343,7 +343,9 @@ class MavlinkVehicle:
         if msg_id == M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE:
             return telemetry.extended_sys_state(loop)
         if msg_id == M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT:
-            return telemetry.global_position_int(loop, home)
+            # none until the estimator has settled: a position of 0, 0 (and the field's
+            # elevation below home) would reach MAVSDK and MAVProxy as a real one
+            return telemetry.global_position_int(loop, home) if loop.active else None
         if msg_id == M.MAVLINK_MSG_ID_ATTITUDE:
             return telemetry.attitude(loop)
         if msg_id == M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION:
