@@ -28,10 +28,9 @@ import signal
 import sys
 import threading
 import time
-from array import array
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from pathlib import Path
 from types import FrameType
 from typing import IO, Any
@@ -42,7 +41,7 @@ from bridge.fly_summary import CompletionWatch, FlightReport, flight_report
 from bridge.progress import FlightProgress, summary_table
 from bridge.service import Service
 from sitl.aircraft import AircraftProfile, load_aircraft
-from sitl.autopilot.autopilot import Autopilot, Mode
+from sitl.autopilot.autopilot import Mode
 from sitl.autopilot.flight import FlightLoop
 from sitl.autopilot.guidance import LocalFrame
 from sitl.autopilot.mission import NAV_COMMANDS, Command, MissionItem
@@ -151,25 +150,6 @@ def first_altitude_rel_m(items: Sequence[MissionItem]) -> float | None:
     return None
 
 
-CONTROL_FIELDS = tuple(f.name for f in fields(Controls))  # aileron ... brake, in order
-
-
-def as_float32(controls: Controls) -> Controls:
-    """The controls rounded to float32 (as MAVLink and a tlog carry them)."""
-    # one array('f') round trip: cheaper than a numpy scalar per field, every step
-    return Controls(*array("f", [getattr(controls, name) for name in CONTROL_FIELDS]))
-
-
-def fly_float32(pilot: Autopilot) -> None:
-    """Make ``pilot.update`` return float32-rounded controls (wraps the instance)."""
-    update = pilot.update
-
-    def rounded(estimate: Any, dt_s: float) -> Controls:
-        return as_float32(update(estimate, dt_s))
-
-    pilot.update = rounded  # type: ignore[method-assign]
-
-
 def build_start(request: BuiltinRequest, params: AutopilotParams) -> Start:
     """The world at the start, the home, the held controls, the mode and arming."""
     mission = request.mission
@@ -229,7 +209,7 @@ def build_start(request: BuiltinRequest, params: AutopilotParams) -> Start:
         mode, armed = Mode.MANUAL, False  # ArduPlane boots in MANUAL; a GCS arms it
     else:
         mode, armed = Mode.LOITER, True
-    return Start(world, home, as_float32(controls), runway, mode, armed)
+    return Start(world, home, controls.float32(), runway, mode, armed)
 
 
 def build_loop(request: BuiltinRequest) -> tuple[FlightLoop, Start]:
@@ -245,9 +225,9 @@ def build_loop(request: BuiltinRequest) -> tuple[FlightLoop, Start]:
         home=start.home,
         initial_controls=start.controls,
         mode=start.mode,
+        float32_controls=True,
     )
     loop.autopilot.armed = start.armed
-    fly_float32(loop.autopilot)
     return loop, start
 
 

@@ -18,7 +18,6 @@ from typing import IO, TYPE_CHECKING
 
 from bridge.hil_messages import SensorLatch, hil_gps, hil_sensor, hil_state_quaternion
 from bridge.px4_link import BASE_PORT, DEFAULT_BAUD, Px4DisconnectedError, Px4Link
-from bridge.record_format import float32_controls
 from sitl.actuators import NonFiniteControlsError, controls_from_channels
 from sitl.aircraft import AircraftProfile, load_aircraft
 from sitl.environment import Environment
@@ -176,7 +175,7 @@ def _loop(
     them and as the tlog carries them) so that the recording replays exactly.
     """
     if recorder is not None:
-        controls = float32_controls(controls)
+        controls = controls.float32()
     latch = SensorLatch()
     dt_s = world.config.simulation.dt_s
     actuator_map = request.aircraft.actuators
@@ -225,7 +224,7 @@ def _loop(
                 try:
                     controls = controls_from_channels(actuator_map, link.channels)
                     if recorder is not None:
-                        controls = float32_controls(controls)
+                        controls = controls.float32()
                 except NonFiniteControlsError as error:
                     link.stats.rejected_controls += 1
                     if link.stats.rejected_controls == 1:

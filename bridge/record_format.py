@@ -7,7 +7,7 @@ reader (bridge/recording.py). Everything here is pure: no files, no sockets.
 import json
 import math
 from collections.abc import Mapping
-from dataclasses import asdict, fields
+from dataclasses import asdict
 from typing import Any
 
 import numpy as np
@@ -16,7 +16,7 @@ from sitl.aircraft import AircraftProfile, ModelOptions, load_aircraft
 from sitl.environment import Environment
 from sitl.faults import ScheduledFault
 from sitl.simulation import SimulationConfig
-from sitl.state import Controls, State
+from sitl.state import State
 from sitl.wind import SteadyWind
 from sitl.world import WorldConfig
 
@@ -67,11 +67,6 @@ def time_us(time_s: float) -> int:
 def float32(x: float) -> float:
     """``x`` rounded to the nearest float32 (what a MAVLink float field carries)."""
     return float(np.float32(x))
-
-
-def float32_controls(controls: Controls) -> Controls:
-    """The controls rounded to float32: flying these makes the record exact."""
-    return Controls(*(float32(getattr(controls, f.name)) for f in fields(Controls)))
 
 
 def text_chunks(text: str) -> list[bytes]:

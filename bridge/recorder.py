@@ -32,7 +32,7 @@ mavlogdump.py, MAVExplorer and QGC. What it holds:
     step that starts at ``time_usec`` (simulated us), controls[0..4] = aileron,
     elevator, rudder, throttle, brake in the simulator's normalised units
     (float32; the runner flies float32-rounded controls, record_format.
-    float32_controls, so the record is exact), mode 0, flags 0.
+    Controls.float32, so the record is exact), mode 0, flags 0.
   - At ``truth_rate_hz`` (default 50 Hz, on the step grid) the ground truth at
     ``time_usec``: HIL_STATE_QUATERNION (attitude, rates, lat/lon degE7, alt mm,
     velocity cm/s, airspeeds, acceleration) and LOCAL_POSITION_NED (the state's

@@ -1,7 +1,8 @@
 """Typed, frozen views of the state vector and the controls."""
 
 import math
-from dataclasses import dataclass
+from array import array
+from dataclasses import astuple, dataclass
 
 import numpy as np
 
@@ -43,6 +44,11 @@ class Controls:
     rudder: float = 0.0
     throttle: float = 0.0
     brake: float = 0.0  # wheel brakes [0, 1]
+
+    def float32(self) -> "Controls":
+        """The controls rounded to float32, as MAVLink and a tlog carry them."""
+        # one array('f') round trip: cheaper than a numpy scalar per field, every step
+        return Controls(*array("f", astuple(self)))
 
     def to_array(self) -> np.ndarray:
         """The controls as a u vector (sitl.layout U_*)."""

@@ -8,7 +8,6 @@ of it, RK4 at 250 Hz, light turbulence, seed 3; the test's recorder sees every s
 
 from dataclasses import replace
 
-from bridge.record_format import float32_controls
 from bridge.recorder import TlogRecorder
 from sitl.aircraft import load_aircraft
 from sitl.autopilot.flight import FlightLoop
@@ -54,12 +53,14 @@ def flight_loop(aircraft=None, rounded=True, sensors=False) -> FlightLoop:
         seed=3,
         **({} if sensors else {"sensors": None}),
     )
-    held = float32_controls(cruise.controls) if rounded else cruise.controls
-    loop = FlightLoop(config, mission(), use_truth=True, home=HOME, initial_controls=held)
-    if rounded:
-        update = loop.autopilot.update
-        loop.autopilot.update = lambda estimate, dt_s: float32_controls(update(estimate, dt_s))
-    return loop
+    return FlightLoop(
+        config,
+        mission(),
+        use_truth=True,
+        home=HOME,
+        initial_controls=cruise.controls,
+        float32_controls=rounded,
+    )
 
 
 def vehicle_heartbeat(mav, time_boot_ms: int) -> bytes:

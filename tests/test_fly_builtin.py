@@ -26,7 +26,6 @@ from bridge.builtin_run import (
     BuiltinRequest,
     MissionPlan,
     Pacer,
-    as_float32,
     build_loop,
     endpoint_with_bind,
     mission_heading_deg,
@@ -326,7 +325,7 @@ def test_without_a_mission_the_vehicle_waits_disarmed_on_the_runway():
 
 
 def test_the_controls_flown_are_float32():
-    assert as_float32(Controls(aileron=0.1, throttle=1.0 / 3.0)).aileron == float(np.float32(0.1))
+    assert Controls(aileron=0.1, throttle=1.0 / 3.0).float32().aileron == float(np.float32(0.1))
     mission = MissionPlan(SQUARE, HOME, "square")
     loop, _ = build_loop(BuiltinRequest(aircraft=load_aircraft("c172"), mission=mission))
     for _ in range(400):

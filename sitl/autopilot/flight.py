@@ -307,8 +307,13 @@ class FlightLoop:
         record_every: int = 10,
         settle_s: float = DEFAULT_SETTLE_S,
         mode: Mode = Mode.AUTO,
+        float32_controls: bool = False,
     ) -> None:
-        """See ``fly_mission`` for the arguments."""
+        """See ``fly_mission`` for the arguments.
+
+        ``float32_controls``: fly the controls rounded to float32, as they would come
+        over MAVLink (a recorded flight then replays exactly).
+        """
         if params is None:
             params = params_for(world_config.aircraft.name)
         if not use_truth and world_config.sensors is None:
@@ -318,6 +323,9 @@ class FlightLoop:
         self.params = params
         self.home = home if home is not None else default_home(world_config)
         self.held = initial_controls or default_start_controls(world_config, params)
+        self.float32_controls = float32_controls
+        if float32_controls:
+            self.held = self.held.float32()
         self.world = World(world_config)
         self.dt_s = world_config.simulation.dt_s
         self.estimator = None if use_truth else Estimator(estimator_config)
@@ -367,7 +375,8 @@ class FlightLoop:
                 self.active = estimator.home is not None and truth.time_s >= self.settle_s
         self.estimate = estimate
         if self.active:
-            self.controls = self.autopilot.update(estimate, self.dt_s)
+            controls = self.autopilot.update(estimate, self.dt_s)
+            self.controls = controls.float32() if self.float32_controls else controls
         if self.steps % self.record_every == 0:
             self._record(truth, estimate)
         self.steps += 1

@@ -19,7 +19,6 @@ tests/golden/c172_circuit.toml holds the expected outcome.
 import sys
 from pathlib import Path
 
-from bridge.record_format import float32_controls
 from bridge.recorder import TlogRecorder
 from sitl.aircraft import load_aircraft
 from sitl.autopilot.flight import FlightLoop
@@ -79,10 +78,9 @@ def golden_loop() -> FlightLoop:
         mission,
         use_truth=True,
         home=HOME,
-        initial_controls=float32_controls(cruise.controls),
+        initial_controls=cruise.controls,
+        float32_controls=True,
     )
-    update = loop.autopilot.update
-    loop.autopilot.update = lambda estimate, dt_s: float32_controls(update(estimate, dt_s))  # type: ignore[method-assign]
     return loop
 
 
