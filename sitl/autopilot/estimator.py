@@ -58,6 +58,7 @@ import numpy as np
 
 from sitl import atmosphere, frames, magnetic
 from sitl.constants import (
+    ISA_EARTH_RADIUS_M,
     ISA_GAS_CONSTANT_JPKGK,
     ISA_SEA_LEVEL_PRESSURE_PA,
     ISA_SEA_LEVEL_TEMPERATURE_K,
@@ -149,8 +150,6 @@ MIN_DEAD_RECKONING_AIRSPEED_MPS = 10.0
 
 # ISA troposphere, US76 table 4: lapse rate [K/m'] used to invert pressure to altitude.
 ISA_TROPOSPHERE_LAPSE_KPM = -0.0065
-# Earth radius for geopotential -> geometric altitude (US76 eq. 18), as sitl.atmosphere.
-ISA_EARTH_RADIUS_M = 6_356_766.0
 
 
 @dataclass(frozen=True)
