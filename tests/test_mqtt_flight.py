@@ -80,6 +80,18 @@ class Flight:
         while self.loop.time_s < end:
             self._step()
 
+    def fly_drained(self, seconds: float) -> None:
+        """Fly ``seconds``, waiting after each simulated second until the telemetry queue is
+        empty: the broker keeps up however slow the machine, so nothing is dropped."""
+        end = self.loop.time_s + seconds - 1e-9
+        while self.loop.time_s < end:
+            self.fly(min(1.0, end - self.loop.time_s + 1e-9))
+            wait_for(
+                lambda: self.service.stats.telemetry_queued == 0,
+                WALL_TIMEOUT_S,
+                "the telemetry queue drained",
+            )
+
     def fly_until(self, condition, what: str, timeout_s: float = WALL_TIMEOUT_S):
         deadline = time.monotonic() + timeout_s
         while True:
@@ -142,7 +154,7 @@ def test_rates_and_payloads_as_configured(tmp_path, capsys):
         flight = Flight(loop, service)
         try:
             assert service.publisher.wait_connected(10)
-            flight.fly(20.0)
+            flight.fly_drained(20.0)
         finally:
             service.close()
         stats = service.stats
