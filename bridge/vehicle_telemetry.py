@@ -19,7 +19,8 @@ from bridge.vehicle_modes import Identity, base_mode, custom_mode
 from sitl.autopilot.autopilot import Mode
 from sitl.autopilot.flight import FlightLoop
 from sitl.autopilot.guidance import LocalFrame
-from sitl.autopilot.mission import Command
+from sitl.autopilot.landing import LandPhase
+from sitl.autopilot.takeoff import TakeoffPhase
 from sitl.sensors import GpsReading
 
 NOMINAL_BATTERY_MV = 12600  # a 3-cell pack, full (no battery model)
@@ -135,26 +136,29 @@ def sys_status(loop: FlightLoop, health: Health, fence_breached: bool) -> Any:
     )
 
 
-def extended_sys_state(loop: FlightLoop) -> Any:
-    """EXTENDED_SYS_STATE: landed state from the autopilot's in-air decision.
+TAKEOFF_PHASES = frozenset(p.value for p in TakeoffPhase if p is not TakeoffPhase.DONE)
+LANDING_PHASES = frozenset(p.value for p in LandPhase if p is not LandPhase.STOPPED)
 
-    On the ground armed in AUTO or TAKEOFF: taking off; in the air on a NAV_LAND
-    item: landing.
+
+def landed_state(in_air: bool, phase: str | None) -> int:
+    """MAV_LANDED_STATE from the autopilot's in-air decision and its take-off/landing phase.
+
+    ``phase`` is ``AutopilotStatus.phase``: a runway take-off's roll and climb are
+    TAKEOFF, a landing's approach, flare and rollout are LANDING (PX4 reports the
+    same states from its land detector and navigator); otherwise in the air or not.
     """
+    if phase in TAKEOFF_PHASES:
+        return mavlink.MAV_LANDED_STATE_TAKEOFF
+    if phase in LANDING_PHASES:
+        return mavlink.MAV_LANDED_STATE_LANDING
+    return mavlink.MAV_LANDED_STATE_IN_AIR if in_air else mavlink.MAV_LANDED_STATE_ON_GROUND
+
+
+def extended_sys_state(loop: FlightLoop) -> Any:
+    """EXTENDED_SYS_STATE: the landed state of ``landed_state`` (no VTOL state)."""
     ap = loop.autopilot
-    current = ap.current_seq
-    landing = (
-        ap.mode is Mode.AUTO
-        and current is not None
-        and 0 <= current < len(ap.mission_items)
-        and ap.mission_items[current].command == Command.NAV_LAND
-    )
-    if ap.in_air:
-        landed = mavlink.MAV_LANDED_STATE_LANDING if landing else mavlink.MAV_LANDED_STATE_IN_AIR
-    elif ap.armed and ap.mode in (Mode.AUTO, Mode.TAKEOFF) and not landing:
-        landed = mavlink.MAV_LANDED_STATE_TAKEOFF
-    else:
-        landed = mavlink.MAV_LANDED_STATE_ON_GROUND
+    status = ap.status
+    landed = landed_state(ap.in_air, None if status is None else status.phase)
     return mavlink.MAVLink_extended_sys_state_message(mavlink.MAV_VTOL_STATE_UNDEFINED, landed)
 
 

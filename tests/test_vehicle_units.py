@@ -22,12 +22,14 @@ from bridge.vehicle_modes import (
     identity_named,
 )
 from bridge.vehicle_telemetry import S as M
-from bridge.vehicle_telemetry import statustext
+from bridge.vehicle_telemetry import landed_state, statustext
 from sitl.autopilot.autopilot import Mode
 from sitl.autopilot.guidance import LocalFrame
+from sitl.autopilot.landing import LandPhase
 from sitl.autopilot.mission import Command, MissionItem
 from sitl.autopilot.param_table import MAX_NAME_LENGTH, ParamTable
 from sitl.autopilot.params import C172_PARAMS
+from sitl.autopilot.takeoff import TakeoffPhase
 
 ARDUPILOT = IDENTITIES["ardupilot"]
 PX4 = IDENTITIES["px4"]
@@ -192,3 +194,19 @@ def test_the_vehicle_refuses_bad_options_naming_them():
             MavlinkVehicle(["tcpin:127.0.0.1:0", f"udpin:127.0.0.1:{taken[1]}"])
     finally:
         first.close()
+
+
+def test_landed_state_follows_the_takeoff_and_landing_phases():
+    on_ground, in_air = M.MAV_LANDED_STATE_ON_GROUND, M.MAV_LANDED_STATE_IN_AIR
+    assert landed_state(False, None) == on_ground
+    assert landed_state(True, None) == in_air
+    assert landed_state(True, "gps-hold") == in_air  # a phase that is neither
+    for phase in (TakeoffPhase.ROLL, TakeoffPhase.CLIMB):
+        for air in (False, True):
+            assert landed_state(air, phase.value) == M.MAV_LANDED_STATE_TAKEOFF
+    assert landed_state(True, TakeoffPhase.DONE.value) == in_air
+    for phase in (LandPhase.APPROACH, LandPhase.FLARE, LandPhase.ROLLOUT):
+        assert landed_state(phase is not LandPhase.ROLLOUT, phase.value) == (
+            M.MAV_LANDED_STATE_LANDING
+        )
+    assert landed_state(False, LandPhase.STOPPED.value) == on_ground
