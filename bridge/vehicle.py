@@ -33,13 +33,14 @@ from typing import Any, ClassVar
 
 from bridge import vehicle_telemetry as telemetry
 from bridge.mavlink_endpoints import Endpoint, Peer, mavlink, open_endpoints
-from bridge.mission_protocol import MAX_ALTITUDE_M, MissionHost, MissionProtocol
+from bridge.mission_protocol import MissionHost, MissionProtocol
 from bridge.params_protocol import ParamsHost, ParamsProtocol
-from bridge.vehicle_modes import decode_mode, decode_set_mode_message, identity_named
+from bridge.vehicle_commands import ACK_SENT, VehicleCommands, is_message_id
+from bridge.vehicle_modes import decode_set_mode_message, identity_named
 from sitl.autopilot.autopilot import Mode, PilotInput
 from sitl.autopilot.flight import FlightLoop
 from sitl.autopilot.guidance import LocalFrame
-from sitl.autopilot.mission import Command, MissionItem
+from sitl.autopilot.mission import MissionItem
 from sitl.autopilot.param_table import ParamTable, SetResult
 from sitl.faults import ScheduledFault
 from sitl.sensors import GpsReading
@@ -61,7 +62,6 @@ DEFAULT_RATES_HZ: dict[int, float] = {
     M.MAVLINK_MSG_ID_NAV_CONTROLLER_OUTPUT: 2.0,
     M.MAVLINK_MSG_ID_HOME_POSITION: 0.2,
 }
-UINT16_MAX = 65535
 HEARTBEAT_S = 1.0  # simulated seconds, and wall seconds at most (clients' link timeouts)
 MAX_RATE_HZ = 100.0  # one message per tick at most
 # REQUEST_DATA_STREAM's stream ids -> the messages ArduPilot puts in them.
@@ -79,8 +79,6 @@ STREAMS: dict[int, tuple[int, ...]] = {
     M.MAV_DATA_STREAM_EXTRA3: (M.MAVLINK_MSG_ID_BATTERY_STATUS,),
 }
 STREAMS[M.MAV_DATA_STREAM_ALL] = tuple(m for ids in STREAMS.values() for m in ids)
-# Arm/disarm force magic numbers in param2: MAVSDK and ArduPilot's, and MAVProxy's.
-FORCE_ARM_MAGIC = (21196.0, 2989.0)
 CAPABILITIES = (
     M.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT
     | M.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
@@ -108,18 +106,9 @@ SEVERITY = {
     "fence": M.MAV_SEVERITY_CRITICAL,
 }
 MISSION_EVENT_KINDS = ("reached", "passed")
-COMMAND_FRAMES_RELATIVE = frozenset(
-    {M.MAV_FRAME_GLOBAL_RELATIVE_ALT, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT}
-)
 SOURCE_NAME = "sitl"  # AUTOPILOT_VERSION.flight_custom_version (8 bytes)
 # MAV_COMP_ID_MISSIONPLANNER: MAVSDK ignores systems using it (its own GCS id).
 GCS_COMPID = 190
-ACK_SENT = -1  # a command handler that acknowledged already (before its message)
-
-
-def _is_message_id(value: float) -> bool:
-    """A command parameter that can be a message id (MESSAGE_INTERVAL carries a uint16)."""
-    return math.isfinite(value) and 0 <= value <= UINT16_MAX
 
 
 @dataclass
@@ -179,18 +168,19 @@ class MavlinkVehicle:
         self.loop: FlightLoop | None = None
         self.missions = MissionProtocol(
             MissionHost(
-                reply=self._reply,
+                reply=self.reply,
                 apply=self._apply_mission,
                 home=self._home,
                 current=self._current_index,
-                set_current=self._set_current,
-                guided=self._guided,
+                set_current=self.set_current,
+                guided=self.guided,
                 text=self._text_info,
             ),
             self.identity.home_at_seq0,
             (sysid, compid),
         )
         self.params: ParamsProtocol | None = None
+        self.commands = VehicleCommands(self)
         self.health = telemetry.Health()
         self._next_tick_s = -math.inf
         self._heartbeat_due_s = 0.0
@@ -250,7 +240,7 @@ class MavlinkVehicle:
         steady = loop.world.config.steady_wind
         self.params = ParamsProtocol(
             ParamTable(loop.autopilot.params, wind=(steady.speed_mps, steady.from_deg)),
-            ParamsHost(reply=self._reply, text=self._text_info, applied=self._apply_params),
+            ParamsHost(reply=self.reply, text=self._text_info, applied=self._apply_params),
             (self.sysid, self.compid),
         )
         self._adopt(loop)
@@ -270,7 +260,7 @@ class MavlinkVehicle:
             state = self.peer_states[peer] = PeerState()
         return state
 
-    def _reply(self, peer: Peer | None, message: Any, record: bool = True) -> None:
+    def reply(self, peer: Peer | None, message: Any, record: bool = True) -> None:
         """Send to one peer (None: to every peer); ``record``: the frame to the sink too."""
         if peer is None:
             self._broadcast(message)
@@ -318,7 +308,7 @@ class MavlinkVehicle:
             peer_state = self._state(peer)
             if not peer_state.greeted:  # a new peer: a heartbeat now, not within a second
                 peer_state.greeted = True
-                self._reply(peer, self._heartbeat(loop), record=False)
+                self.reply(peer, self._heartbeat(loop), record=False)
             for msg_id, due in peer_state.due_s.items():
                 if now < due:
                     continue
@@ -328,12 +318,12 @@ class MavlinkVehicle:
                     peer_state.due_s[msg_id] = now + interval
                 fresh = msg_id not in cache
                 if fresh:
-                    cache[msg_id] = self._build(msg_id, loop)
+                    cache[msg_id] = self.build(msg_id, loop)
                 message = cache[msg_id]
                 if message is not None:
-                    self._reply(peer, message, record=fresh)  # (recorded once, not per peer)
+                    self.reply(peer, message, record=fresh)  # (recorded once, not per peer)
 
-    def _build(self, msg_id: int, loop: FlightLoop) -> Any:
+    def build(self, msg_id: int, loop: FlightLoop) -> Any:
         """The telemetry message ``msg_id`` now (None if the vehicle cannot give it)."""
         home = loop.autopilot.home
         if msg_id == M.MAVLINK_MSG_ID_HEARTBEAT:
@@ -363,10 +353,11 @@ class MavlinkVehicle:
         if msg_id == M.MAVLINK_MSG_ID_HOME_POSITION:
             return telemetry.home_position(home, loop) if home is not None else None
         if msg_id == M.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
-            return self._autopilot_version()
+            return self.autopilot_version()
         return None
 
-    def _autopilot_version(self) -> Any:
+    def autopilot_version(self) -> Any:
+        """AUTOPILOT_VERSION: the capabilities, the identity's version, a uid from the ids."""
         uid = (self.sysid << 8) | self.compid
         return M.MAVLink_autopilot_version_message(
             CAPABILITIES,
@@ -436,27 +427,28 @@ class MavlinkVehicle:
                 seq = self.missions.wire_seq(event.seq)
                 distance = event.numbers.get("distance_m", math.nan)
                 dist = f" dist {distance:.0f}m" if math.isfinite(distance) else ""
-                self._text(severity, f"{event.kind.capitalize()} waypoint #{seq}{dist}")
+                self.text(severity, f"{event.kind.capitalize()} waypoint #{seq}{dist}")
                 self._broadcast(M.MAVLink_mission_item_reached_message(seq))
             elif event.seq is not None and event.kind == "started":
-                self._text(severity, f"Mission: item #{self.missions.wire_seq(event.seq)} started")
+                self.text(severity, f"Mission: item #{self.missions.wire_seq(event.seq)} started")
             else:
-                self._text(severity, event.message)
+                self.text(severity, event.message)
         self._events_seen = len(events)
         world_events = loop.world.events
         for event in world_events[self._world_events_seen :]:
             severity = SEVERITY.get(event.kind, M.MAV_SEVERITY_NOTICE)
-            self._text(severity, event.message)
+            self.text(severity, event.message)
         self._world_events_seen = len(world_events)
 
-    def _text(self, severity: int, text: str) -> None:
+    def text(self, severity: int, text: str) -> None:
+        """STATUSTEXT to every peer (chunked when long), with a fresh id."""
         self._text_id = (self._text_id + 1) % 65536 or 1
         for message in telemetry.statustext(severity, text, self._text_id):
             self.stats.statustexts += 1
             self._broadcast(message)
 
     def _text_info(self, text: str) -> None:
-        self._text(M.MAV_SEVERITY_WARNING, text)
+        self.text(M.MAV_SEVERITY_WARNING, text)
 
     # --- receiving
     def _count_link_errors(self) -> None:
@@ -486,7 +478,7 @@ class MavlinkVehicle:
             # a message no check foresaw must not end the flight: say so, drop it
             self.stats.errors += 1
             self.last_error = f"{kind}: {exc!r}"
-            self._text(M.MAV_SEVERITY_ERROR, f"{kind} from {peer} dropped: {exc}")
+            self.text(M.MAV_SEVERITY_ERROR, f"{kind} from {peer} dropped: {exc}")
 
     def _for_us(self, message: Any) -> bool:
         ok = getattr(message, "target_system", 0) in (0, self.sysid) and getattr(
@@ -508,209 +500,31 @@ class MavlinkVehicle:
         else:
             frame = M.MAV_FRAME_GLOBAL
             params += [message.param5, message.param6, message.param7]
-        result = self._command(peer, message.command, params, frame, is_int)
+        result = self.commands.execute(peer, message.command, params, frame, is_int)
         if result == M.MAV_RESULT_UNSUPPORTED:
             self.stats.unsupported += 1
         if result != ACK_SENT:
-            self._ack(peer, message.command, result)
+            self.ack(peer, message.command, result)
 
-    def _ack(self, peer: Peer, command: int, result: int) -> None:
-        self._reply(
+    def ack(self, peer: Peer, command: int, result: int) -> None:
+        """COMMAND_ACK of ``command`` with ``result`` (MAV_RESULT), addressed to ``peer``."""
+        self.reply(
             peer,
             M.MAVLink_command_ack_message(
                 command, result, 0, 0, peer.system_id or 0, peer.component_id or 0
             ),
         )
 
-    def _command(self, peer: Peer, command: int, p: list[float], frame: int, is_int: bool) -> int:
-        """Carry out a command; its MAV_RESULT."""
-        loop = self.loop
-        assert loop is not None
-        ap = loop.autopilot
-        if command == M.MAV_CMD_COMPONENT_ARM_DISARM:
-            return self._arm(p[0], p[1])
-        if command == M.MAV_CMD_DO_SET_MODE:
-            return self._set_mode(decode_mode(self.identity, p[0], p[1], p[2]))
-        if command == M.MAV_CMD_NAV_RETURN_TO_LAUNCH:
-            return self._set_mode(Mode.RTL)
-        if command == M.MAV_CMD_NAV_LOITER_UNLIM:
-            return self._set_mode(Mode.LOITER)
-        if command == M.MAV_CMD_NAV_TAKEOFF:
-            alt = p[6] if is_int and frame in COMMAND_FRAMES_RELATIVE else math.nan
-            if not is_int and math.isfinite(p[6]) and p[6] > 0.0:
-                alt = p[6]  # COMMAND_LONG: ArduPlane reads param7 as metres above home
-            if math.isfinite(alt) and alt > 0.0:
-                ap.takeoff_alt_rel_m = alt
-            return self._set_mode(Mode.TAKEOFF)
-        if command in (M.MAV_CMD_NAV_LAND, M.MAV_CMD_DO_LAND_START):
-            return self._land()
-        if command == M.MAV_CMD_MISSION_START:
-            if self.missions.total == 0:
-                return M.MAV_RESULT_DENIED
-            first = int(p[0]) if math.isfinite(p[0]) and p[0] > 0 else None
-            if first is not None and self.missions.set_current_wire(first) is not None:
-                return M.MAV_RESULT_DENIED
-            return self._set_mode(Mode.AUTO)
-        if command == M.MAV_CMD_DO_SET_MISSION_CURRENT:
-            if not math.isfinite(p[0]) or p[0] < 0:
-                return M.MAV_RESULT_DENIED
-            failed = self.missions.set_current_wire(int(p[0]))
-            self._seq_reported = -1  # echo MISSION_CURRENT at once
-            return M.MAV_RESULT_DENIED if failed else M.MAV_RESULT_ACCEPTED
-        if command == M.MAV_CMD_DO_CHANGE_SPEED:
-            return self._change_speed(p[1])
-        if command == M.MAV_CMD_DO_REPOSITION:
-            return self._reposition(p, frame, is_int)
-        if command == M.MAV_CMD_DO_SET_HOME:
-            return self._set_home(p, frame, is_int)
-        if command in (M.MAV_CMD_REQUEST_MESSAGE, M.MAV_CMD_GET_HOME_POSITION):
-            asked = command == M.MAV_CMD_REQUEST_MESSAGE
-            if asked and not _is_message_id(p[0]):
-                return M.MAV_RESULT_DENIED
-            msg_id = int(p[0]) if asked else M.MAVLINK_MSG_ID_HOME_POSITION
-            message = self._build(msg_id, loop)
-            if message is None:
-                return M.MAV_RESULT_UNSUPPORTED
-            self._ack(peer, command, M.MAV_RESULT_ACCEPTED)
-            self._reply(peer, message)
-            return ACK_SENT  # (acknowledged before the message, as PX4 does)
-        if command == M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
-            self._ack(peer, command, M.MAV_RESULT_ACCEPTED)
-            self._reply(peer, self._autopilot_version())
-            return ACK_SENT
-        if command == M.MAV_CMD_SET_MESSAGE_INTERVAL:
-            return self._set_interval(peer, p[0], p[1])
-        if command == M.MAV_CMD_GET_MESSAGE_INTERVAL:
-            return self._get_interval(peer, p[0])
-        return M.MAV_RESULT_UNSUPPORTED
-
-    def _arm(self, arm: float, magic: float) -> int:
-        loop = self.loop
-        assert loop is not None
-        ap = loop.autopilot
-        force = magic in FORCE_ARM_MAGIC
-        if arm == 1.0:
-            if not force and not telemetry.ready_to_arm(loop):
-                self._text(M.MAV_SEVERITY_CRITICAL, "Arm: not ready (no position estimate yet)")
-                return M.MAV_RESULT_FAILED
-            reason = ap.arm(loop.time_s)
-        elif arm == 0.0:
-            reason = ap.disarm(loop.time_s, force=force)
-        else:
-            return M.MAV_RESULT_DENIED
-        if reason is not None:
-            self._text(M.MAV_SEVERITY_CRITICAL, f"{'Arm' if arm else 'Disarm'}: {reason}")
-            return M.MAV_RESULT_FAILED
-        return M.MAV_RESULT_ACCEPTED
-
-    def _set_mode(self, mode: Mode | None) -> int:
-        loop = self.loop
-        assert loop is not None
-        if mode is None:
-            return M.MAV_RESULT_DENIED
-        if mode is Mode.AUTO and self.missions.total == 0:
-            self._text(M.MAV_SEVERITY_WARNING, "AUTO refused: no mission")
-            return M.MAV_RESULT_DENIED
-        if loop.autopilot.mode is not mode:
-            loop.autopilot.set_mode(mode, loop.time_s)
-        return M.MAV_RESULT_ACCEPTED
-
-    def _land(self) -> int:
-        """Land as ArduPlane does on DO_LAND_START: fly the mission's landing (NAV_LAND)."""
-        loop = self.loop
-        assert loop is not None
-        items = loop.autopilot.mission_items
-        landing = [i for i, item in enumerate(items) if item.command == Command.NAV_LAND]
-        if not landing:
-            self._text(M.MAV_SEVERITY_WARNING, "Land refused: no NAV_LAND in the mission")
-            return M.MAV_RESULT_DENIED
-        result = self._set_mode(Mode.AUTO)
-        if result != M.MAV_RESULT_ACCEPTED:
-            return result
-        try:
-            self._set_current(landing[0])
-        except ValueError as exc:
-            self._text(M.MAV_SEVERITY_WARNING, f"Land refused: {exc}")
-            return M.MAV_RESULT_FAILED
-        return M.MAV_RESULT_ACCEPTED
-
-    def _change_speed(self, speed: float) -> int:
-        loop = self.loop
-        assert loop is not None
-        p = loop.autopilot.params
-        if not math.isfinite(speed) or speed == -1.0:
-            return M.MAV_RESULT_ACCEPTED  # -1: no change
-        if not p.min_airspeed_mps <= speed <= p.max_airspeed_mps:
-            self._text(
-                M.MAV_SEVERITY_WARNING,
-                f"Speed {speed:g} m/s outside {p.min_airspeed_mps:g}..{p.max_airspeed_mps:g}",
-            )
-            return M.MAV_RESULT_DENIED
-        loop.autopilot.set_airspeed(speed)
-        return M.MAV_RESULT_ACCEPTED
-
-    def _position(
-        self, p: list[float], frame: int, is_int: bool
-    ) -> tuple[float, float, float] | None:
-        """(lat, lon [deg], alt above home [m]) of a command's x/y/z (NaN: keep), or None."""
-        loop = self.loop
-        assert loop is not None
-        home = loop.autopilot.home
-        if home is None:
-            return None
-        lat = p[4] / 1.0e7 if is_int else p[4]
-        lon = p[5] / 1.0e7 if is_int else p[5]
-        if is_int and (p[4] == 0 and p[5] == 0):
-            lat = lon = math.nan
-        if math.isfinite(lat) and not -90.0 <= lat <= 90.0:
-            return None
-        if math.isfinite(lon) and not -180.0 <= lon <= 180.0:
-            return None
-        e = loop.estimate
-        lat = lat if math.isfinite(lat) else e.lat_deg
-        lon = lon if math.isfinite(lon) else e.lon_deg
-        alt = p[6]
-        if not math.isfinite(alt):
-            alt_rel = e.alt_msl_m - home.alt_msl_m
-        elif is_int and frame in COMMAND_FRAMES_RELATIVE:
-            alt_rel = alt
-        else:
-            alt_rel = alt - home.alt_msl_m
-        if abs(alt_rel) > MAX_ALTITUDE_M:
-            return None
-        return lat, lon, alt_rel
-
-    def _reposition(self, p: list[float], frame: int, is_int: bool) -> int:
-        target = self._position(p, frame, is_int)
-        if target is None:
-            return M.MAV_RESULT_DENIED
-        self._guided(*target)
-        return M.MAV_RESULT_ACCEPTED
-
-    def _set_home(self, p: list[float], frame: int, is_int: bool) -> int:
-        loop = self.loop
-        assert loop is not None
-        e = loop.estimate
-        if p[0] == 1.0:
-            loop.autopilot.set_home(e.lat_deg, e.lon_deg, e.alt_msl_m, loop.time_s)
-            return M.MAV_RESULT_ACCEPTED
-        home = loop.autopilot.home
-        target = self._position(p, frame, is_int)
-        if target is None or home is None:
-            return M.MAV_RESULT_DENIED
-        lat, lon, alt_rel = target
-        loop.autopilot.set_home(lat, lon, home.alt_msl_m + alt_rel, loop.time_s)
-        return M.MAV_RESULT_ACCEPTED
-
-    def _set_interval(self, peer: Peer, msg_id_f: float, interval_us: float) -> int:
-        if not _is_message_id(msg_id_f) or not math.isfinite(interval_us):
+    def set_interval(self, peer: Peer, msg_id_f: float, interval_us: float) -> int:
+        """MAV_CMD_SET_MESSAGE_INTERVAL for ``peer`` [us; 0 default, -1 off]; MAV_RESULT."""
+        if not is_message_id(msg_id_f) or not math.isfinite(interval_us):
             return M.MAV_RESULT_DENIED
         msg_id = int(msg_id_f)
         loop = self.loop
         assert loop is not None
         if msg_id == M.MAVLINK_MSG_ID_HEARTBEAT:
             return M.MAV_RESULT_DENIED  # always 1 Hz (and at once on changes)
-        if msg_id not in DEFAULT_RATES_HZ and self._build(msg_id, loop) is None:
+        if msg_id not in DEFAULT_RATES_HZ and self.build(msg_id, loop) is None:
             return M.MAV_RESULT_UNSUPPORTED
         state = self._state(peer)
         if interval_us == -1.0:
@@ -732,16 +546,17 @@ class MavlinkVehicle:
         state.due_s[msg_id] = loop.time_s
         return M.MAV_RESULT_ACCEPTED
 
-    def _get_interval(self, peer: Peer, msg_id_f: float) -> int:
-        if not _is_message_id(msg_id_f):
+    def get_interval(self, peer: Peer, msg_id_f: float) -> int:
+        """MAV_CMD_GET_MESSAGE_INTERVAL: acknowledged, then MESSAGE_INTERVAL; ACK_SENT."""
+        if not is_message_id(msg_id_f):
             return M.MAV_RESULT_DENIED
         msg_id = int(msg_id_f)
         interval = self._state(peer).interval_s.get(msg_id)
         if msg_id == M.MAVLINK_MSG_ID_HEARTBEAT:
             interval = HEARTBEAT_S
         us = -1 if interval is None else round(interval * 1.0e6)
-        self._ack(peer, M.MAV_CMD_GET_MESSAGE_INTERVAL, M.MAV_RESULT_ACCEPTED)
-        self._reply(peer, M.MAVLink_message_interval_message(msg_id, us))
+        self.ack(peer, M.MAV_CMD_GET_MESSAGE_INTERVAL, M.MAV_RESULT_ACCEPTED)
+        self.reply(peer, M.MAVLink_message_interval_message(msg_id, us))
         return ACK_SENT
 
     def _on_request_data_stream(self, peer: Peer, message: Any) -> None:
@@ -767,12 +582,12 @@ class MavlinkVehicle:
             self.stats.not_for_us += 1
             return
         mode = decode_set_mode_message(self.identity, message.base_mode, message.custom_mode)
-        result = self._set_mode(mode)
-        self._ack(peer, M.MAVLINK_MSG_ID_SET_MODE, result)  # ArduPilot acks SET_MODE so
+        result = self.commands.set_mode(mode)
+        self.ack(peer, M.MAVLINK_MSG_ID_SET_MODE, result)  # ArduPilot acks SET_MODE so
 
     def _on_ping(self, peer: Peer, message: Any) -> None:
         if message.target_system == 0 and message.target_component == 0:  # a request
-            self._reply(
+            self.reply(
                 peer,
                 M.MAVLink_ping_message(
                     message.time_usec, message.seq, peer.system_id or 0, peer.component_id or 0
@@ -783,7 +598,7 @@ class MavlinkVehicle:
         loop = self.loop
         assert loop is not None
         if message.tc1 == 0:  # a request: answer with our time [ns]
-            self._reply(peer, M.MAVLink_timesync_message(int(loop.time_s * 1.0e9), message.ts1))
+            self.reply(peer, M.MAVLink_timesync_message(int(loop.time_s * 1.0e9), message.ts1))
 
     def _on_ftp(self, peer: Peer, message: Any) -> None:
         """MAVFTP is not offered: NAK every request (clients fall back to the plain protocols)."""
@@ -798,7 +613,7 @@ class MavlinkVehicle:
             "<HBBBBBBI", (seq + 1) & 0xFFFF, session, FTP_OPCODE_NAK, 1, opcode, 0, 0, 0
         )
         reply = (header + bytes([error])).ljust(FTP_PAYLOAD_BYTES, b"\0")
-        self._reply(
+        self.reply(
             peer,
             M.MAVLink_file_transfer_protocol_message(
                 0, peer.system_id or 0, peer.component_id or 0, list(reply)
@@ -832,9 +647,9 @@ class MavlinkVehicle:
         if message.type_mask & POSITION_IGNORED == POSITION_IGNORED:
             return
         p = [0.0, 0.0, 0.0, 0.0, float(message.lat_int), float(message.lon_int), message.alt]
-        target = self._position(p, message.coordinate_frame, True)
+        target = self.commands.position(p, message.coordinate_frame, True)
         if target is not None:
-            self._guided(*target)
+            self.guided(*target)
 
     _HANDLERS: ClassVar[dict[str, Callable[["MavlinkVehicle", Peer, Any], None]]] = {
         "COMMAND_LONG": _on_command,
@@ -849,6 +664,10 @@ class MavlinkVehicle:
     }
 
     # --- hosts' callbacks
+    def mission_current_changed(self) -> None:
+        """MISSION_CURRENT at the next tick (the current item may have changed)."""
+        self._seq_reported = -1
+
     def _home(self) -> LocalFrame | None:
         return self.loop.autopilot.home if self.loop is not None else None
 
@@ -863,13 +682,15 @@ class MavlinkVehicle:
         self._seq_reported = -1  # MISSION_CURRENT at the next tick
         return None
 
-    def _set_current(self, index: int) -> None:
+    def set_current(self, index: int) -> None:
+        """Mission item ``index`` current (ValueError if it cannot be); echo it."""
         loop = self.loop
         assert loop is not None
         loop.autopilot.set_current(index, loop.time_s)
         self._seq_reported = -1
 
-    def _guided(self, lat: float, lon: float, alt_rel: float) -> None:
+    def guided(self, lat: float, lon: float, alt_rel: float) -> None:
+        """GUIDED to (lat, lon [deg], ``alt_rel`` [m above home]); NaN lat/lon: here."""
         loop = self.loop
         assert loop is not None
         e = loop.estimate
