@@ -29,10 +29,13 @@ import socket
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+if TYPE_CHECKING:
+    from bridge.mavlink_signing import Signer
 
 RECV_BYTES = 65536
 # A burst (a ground station's parameter or mission traffic, a fuzzer) waits here while the
@@ -44,6 +47,7 @@ TCP_RECONNECT_S = 1.0  # wall seconds between connection attempts of a tcp: endp
 TCP_BACKLOG = 8
 KINDS = ("udpout", "udpin", "udp", "tcpin", "tcp")
 UNKNOWN_ID_REASON = "unknown MAVLink message ID"  # pymavlink's text for a foreign id
+SIGNATURE_REASON = "Invalid signature"  # pymavlink's text for an unsigned or badly signed frame
 
 
 @dataclass(frozen=True)
@@ -117,14 +121,22 @@ def _reset_parser(mav: Any) -> None:
 class Endpoint:
     """One URL's socket(s) and peers; ``poll`` reads, ``send`` writes, never blocking."""
 
-    def __init__(self, url: str | EndpointUrl, system_id: int, component_id: int) -> None:
-        """Open the socket(s) of ``url`` (OSError if it cannot bind)."""
+    def __init__(
+        self,
+        url: str | EndpointUrl,
+        system_id: int,
+        component_id: int,
+        signer: "Signer | None" = None,
+    ) -> None:
+        """Open the socket(s) of ``url`` (OSError if it cannot bind); ``signer``: signed links."""
         self.url = url if isinstance(url, EndpointUrl) else EndpointUrl.parse(url)
+        self.signer = signer
         self.system_id = system_id
         self.component_id = component_id
         self.peers: list[Peer] = []
         self.malformed = 0
         self.unknown = 0
+        self.signature_rejected = 0  # unsigned (and not allowed so) or badly signed frames
         self.send_dropped = 0
         self.connections = 0
         self._sock: socket.socket | None = None
@@ -149,7 +161,14 @@ class Endpoint:
             self._sock = sock
 
     def _peer(self, address: tuple[str, int], conn: socket.socket | None = None) -> Peer:
-        return Peer(self, address, _new_mav(self.system_id, self.component_id), conn)
+        mav = _new_mav(self.system_id, self.component_id)
+        if self.signer is not None:
+            self.signer.attach(mav)
+        return Peer(self, address, mav, conn)
+
+    def _forget(self, peer: Peer) -> None:
+        if self.signer is not None:
+            self.signer.detach(peer.mav)
 
     @property
     def local_address(self) -> tuple[str, int] | None:
@@ -209,6 +228,9 @@ class Endpoint:
     def _forget_silent(self) -> None:
         now = time.monotonic()
         if any(now - p.last_heard_s > PEER_TIMEOUT_S for p in self.peers):
+            for peer in self.peers:
+                if now - peer.last_heard_s > PEER_TIMEOUT_S:
+                    self._forget(peer)
             self.peers = [p for p in self.peers if now - p.last_heard_s <= PEER_TIMEOUT_S]
 
     def _accept(self) -> None:
@@ -256,6 +278,7 @@ class Endpoint:
         if peer.conn is not None:
             peer.conn.close()
         if peer in self.peers:
+            self._forget(peer)
             self.peers.remove(peer)
 
     def _parse(self, peer: Peer, data: bytes, out: list[tuple[Peer, Any]]) -> None:
@@ -272,8 +295,11 @@ class Endpoint:
             _reset_parser(peer.mav)
         for message in messages:
             if message.get_type() == "BAD_DATA":
-                if UNKNOWN_ID_REASON in str(getattr(message, "reason", "")):
+                reason = str(getattr(message, "reason", ""))
+                if UNKNOWN_ID_REASON in reason:
                     self.unknown += 1
+                elif SIGNATURE_REASON in reason:
+                    self.signature_rejected += 1
                 else:
                     self.malformed += 1
                 continue
@@ -335,13 +361,15 @@ class Endpoint:
             self._sock = None
 
 
-def open_endpoints(urls: list[str], system_id: int, component_id: int) -> list[Endpoint]:
+def open_endpoints(
+    urls: list[str], system_id: int, component_id: int, signer: "Signer | None" = None
+) -> list[Endpoint]:
     """Open every URL (ValueError or OSError naming the URL; none left open then)."""
     opened: list[Endpoint] = []
     try:
         for url in urls:
             try:
-                opened.append(Endpoint(url, system_id, component_id))
+                opened.append(Endpoint(url, system_id, component_id, signer))
             except OSError as exc:
                 raise OSError(f"endpoint {url!r}: {exc.strerror or exc}") from exc
     except BaseException:

@@ -20,6 +20,9 @@ sitl.autopilot.param_table. Any peer may talk at any time; several at once. GCS
 heartbeats (MAV_TYPE_GCS) feed ``autopilot.gcs_heartbeat``. MAVFTP is refused (NAK),
 so clients fall back to the plain parameter and mission protocols.
 
+With ``signing`` (bridge.mavlink_signing) every frame out is signed and only signed
+frames (and RADIO_STATUS) are accepted; the rest are counted and dropped.
+
 ``frame_sink(frame, outgoing)`` gets every frame in (False) and out (True), for the
 tlog recorder. Pacing belongs to the runner; this never blocks.
 """
@@ -33,6 +36,7 @@ from typing import Any, ClassVar
 
 from bridge import vehicle_telemetry as telemetry
 from bridge.mavlink_endpoints import Endpoint, Peer, mavlink, open_endpoints
+from bridge.mavlink_signing import Signer, SigningConfig
 from bridge.mission_protocol import MissionHost, MissionProtocol
 from bridge.params_protocol import ParamsHost, ParamsProtocol
 from bridge.vehicle_commands import ACK_SENT, VehicleCommands, is_message_id
@@ -122,6 +126,7 @@ class VehicleStats:
     malformed: int = 0
     unknown_ids: int = 0
     not_for_us: int = 0
+    signature_rejected: int = 0  # unsigned or badly signed frames on a signed link
     statustexts: int = 0
     errors: int = 0  # messages whose handling failed (dropped, with a STATUSTEXT)
 
@@ -152,8 +157,12 @@ class MavlinkVehicle:
         compid: int = 1,
         identity: str = "ardupilot",
         frame_sink: Callable[[bytes, bool], None] | None = None,
+        signing: SigningConfig | None = None,
     ) -> None:
-        """Open the endpoints (pymavlink-style URLs); ValueError/OSError naming a bad one."""
+        """Open the endpoints (pymavlink-style URLs); ValueError/OSError naming a bad one.
+
+        ``signing``: sign every frame and accept only signed ones (bridge.mavlink_signing).
+        """
         if not 1 <= sysid <= 254:
             raise ValueError(f"sysid {sysid}: must be 1..254")
         if not 1 <= compid <= 255 or compid == GCS_COMPID:
@@ -162,7 +171,8 @@ class MavlinkVehicle:
         self.sysid = sysid
         self.compid = compid
         self.frame_sink = frame_sink
-        self.endpoints: list[Endpoint] = open_endpoints(list(endpoints), sysid, compid)
+        self.signer = Signer(signing) if signing is not None else None
+        self.endpoints: list[Endpoint] = open_endpoints(list(endpoints), sysid, compid, self.signer)
         self.stats = VehicleStats()
         self.peer_states: dict[Peer, PeerState] = {}
         self.loop: FlightLoop | None = None
@@ -228,6 +238,8 @@ class MavlinkVehicle:
         self._closed = True
         for endpoint in self.endpoints:
             endpoint.close()
+        if self.signer is not None:
+            self.signer.save()
 
     @property
     def peers(self) -> list[Peer]:
@@ -454,6 +466,7 @@ class MavlinkVehicle:
     def _count_link_errors(self) -> None:
         self.stats.malformed = sum(e.malformed for e in self.endpoints)
         self.stats.unknown_ids = sum(e.unknown for e in self.endpoints)
+        self.stats.signature_rejected = sum(e.signature_rejected for e in self.endpoints)
 
     def _receive(self, peer: Peer, message: Any) -> None:
         self.stats.received += 1
@@ -651,6 +664,15 @@ class MavlinkVehicle:
         if target is not None:
             self.guided(*target)
 
+    def _on_setup_signing(self, peer: Peer, message: Any) -> None:
+        """SETUP_SIGNING is refused: a key over the network could be read on the way.
+
+        ArduPilot takes it only over USB; here the key is given at start
+        (``MavlinkVehicle(signing=...)``, ``sitl fly --signing-key FILE``).
+        """
+        if self._for_us(message):
+            self.text(M.MAV_SEVERITY_WARNING, "SETUP_SIGNING refused: start with a signing key")
+
     _HANDLERS: ClassVar[dict[str, Callable[["MavlinkVehicle", Peer, Any], None]]] = {
         "COMMAND_LONG": _on_command,
         "COMMAND_INT": _on_command,
@@ -661,6 +683,7 @@ class MavlinkVehicle:
         "FILE_TRANSFER_PROTOCOL": _on_ftp,
         "MANUAL_CONTROL": _on_manual_control,
         "SET_POSITION_TARGET_GLOBAL_INT": _on_position_target,
+        "SETUP_SIGNING": _on_setup_signing,
     }
 
     # --- hosts' callbacks

@@ -17,6 +17,7 @@ from typing import Any
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil
 
+from bridge.mavlink_signing import SigningConfig
 from bridge.vehicle import MavlinkVehicle
 from sitl.aircraft import load_aircraft
 from sitl.autopilot.autopilot import Mode
@@ -101,10 +102,11 @@ class VehicleHarness:
         identity: str = "ardupilot",
         endpoints: Sequence[str] = ("udpin:127.0.0.1:0",),
         sensors: bool = False,
+        signing: SigningConfig | None = None,
     ) -> None:
         """Build and start; ``harness.port`` is the first endpoint's bound port."""
         self.loop = build_loop(runway, mission, mode, sensors=sensors)
-        self.vehicle = MavlinkVehicle(list(endpoints), identity=identity)
+        self.vehicle = MavlinkVehicle(list(endpoints), identity=identity, signing=signing)
         address = self.vehicle.endpoints[0].local_address
         assert address is not None
         self.port = address[1]
