@@ -472,17 +472,21 @@ def services_from_args(args: argparse.Namespace, loop: FlightLoop) -> list[Servi
             _say(f"sitl: recording to {args.record}")
         endpoints = [] if args.no_mavlink else link_endpoints(args.gcs, args.sdk, args.bind)
         if endpoints:
+            from bridge.mavlink_signing import SigningConfig
             from bridge.vehicle import MavlinkVehicle
 
+            key_file = getattr(args, "signing_key", None)
             vehicle = MavlinkVehicle(
                 endpoints,
                 sysid=args.sysid,
                 compid=MAVLINK_COMPID,
                 identity=args.identity,
                 frame_sink=None if recorder is None else recorder.record_frame,
+                signing=SigningConfig.from_file(key_file) if key_file else None,
             )
             services.append(vehicle)
-            _say(f"sitl: MAVLink vehicle {args.sysid} on {', '.join(endpoints)}")
+            signed = " (signed)" if key_file else ""
+            _say(f"sitl: MAVLink vehicle {args.sysid} on {', '.join(endpoints)}{signed}")
         if recorder is not None:
             services.append(recorder)
         if getattr(args, "mqtt", None):

@@ -129,6 +129,12 @@ def register(commands: Any) -> None:
     fly.add_argument("--no-mavlink", action="store_true", help="no ground-station or SDK link")
     fly.add_argument("--sysid", type=_sysid, default=DEFAULT_SYSID, help="MAVLink system id")
     fly.add_argument("--identity", choices=IDENTITIES, default=DEFAULT_IDENTITY)
+    fly.add_argument(
+        "--signing-key",
+        metavar="FILE",
+        help="MAVLink 2 signing: a file with 64 hex digits or a passphrase (its timestamp is"
+        " kept in FILE.timestamp); only signed frames are obeyed",
+    )
     start = fly.add_mutually_exclusive_group()
     start.add_argument("--air-start", action="store_true", help="start in trimmed flight")
     start.add_argument("--runway", action="store_true", help="start at rest on the runway")

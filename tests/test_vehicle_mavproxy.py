@@ -31,18 +31,12 @@ every 1/8 s; at 1x, when a busy machine holds it there, still every second). Abo
 150 s simulated.
 """
 
-import contextlib
 import math
 import re
-import shutil
-import signal
-import subprocess
-import sys
 import time
-from pathlib import Path
 
 import pytest
-from clients.line_process import LineProcess
+from clients.mavproxy_process import MAVPROXY, MAVPROXY_EXIT_STATUS, MavProxy
 from clients.vehicle_process import SitlVehicle, free_udp_port
 
 from bridge.builtin_run import HOME_ELEVATION_M, HOME_HEADING_DEG, HOME_LAT_DEG, HOME_LON_DEG
@@ -50,9 +44,6 @@ from sitl.autopilot.guidance import LocalFrame
 from sitl.autopilot.mission import Command, MissionItem
 from sitl.autopilot.mission_files import MissionFile, save_mission
 
-MAVPROXY = shutil.which("mavproxy.py", path=str(Path(sys.executable).parent)) or shutil.which(
-    "mavproxy.py"
-)
 pytestmark = pytest.mark.skipif(MAVPROXY is None, reason="pip install MAVProxy (the test extra)")
 
 HOME = LocalFrame(HOME_LAT_DEG, HOME_LON_DEG, HOME_ELEVATION_M)
@@ -78,7 +69,6 @@ STEP_TIMEOUT_S = 20.0
 FLIGHT_TIMEOUT_S = 180.0
 EXIT_TIMEOUT_S = 15.0
 DEG_TOL = 1.0e-6
-MAVPROXY_EXIT_STATUS = 1  # mavproxy.py always ends with sys.exit(1) after a clean shutdown
 FETCHED = rf"{PARAM} = (\S+)"  # ``param fetch``'s line
 SHOWN = rf"{PARAM}\s+(-?[0-9.]+)$"  # ``param show``'s line (after any prompt)
 
@@ -105,40 +95,6 @@ def mission_items() -> tuple[MissionItem, ...]:
     items += [MissionItem.waypoint(*along_runway(*p), WAYPOINT_ALT_M) for p in WAYPOINTS_M]
     items.append(MissionItem(Command.NAV_LOITER_UNLIM, *along_runway(*LOITER_M), WAYPOINT_ALT_M))
     return tuple(items)
-
-
-class MavProxy(LineProcess):
-    """``mavproxy.py`` on a pipe: ``command(text, expect)`` types and waits."""
-
-    def __init__(self, port: int, state_dir: Path) -> None:
-        """Start it listening on udpin 127.0.0.1:``port`` (its files in ``state_dir``)."""
-        assert MAVPROXY is not None
-        super().__init__(
-            [
-                sys.executable,
-                MAVPROXY,
-                f"--master=udpin:127.0.0.1:{port}",
-                f"--state-basedir={state_dir}",
-            ],
-            name="mavproxy",
-            stdin=True,
-            env={"HOME": str(state_dir)},  # no ~/.mavinit.scr of whoever runs the test
-            cwd=str(state_dir),
-        )
-
-    def command(self, text: str, expect: str, timeout_s: float = STEP_TIMEOUT_S) -> re.Match[str]:
-        """Type ``text``; the first line after it matching ``expect``."""
-        mark = self.mark()
-        self.send(text)
-        return self.wait_for(expect, timeout_s, since=mark)
-
-    def quit(self) -> int:
-        """End of its stdin: MAVProxy unloads its modules and exits; the exit status."""
-        if self.process.poll() is None and self.process.stdin is not None:
-            self.process.stdin.close()
-            with contextlib.suppress(subprocess.TimeoutExpired):
-                self.process.wait(EXIT_TIMEOUT_S)
-        return self.stop(signal.SIGTERM)
 
 
 @pytest.fixture(scope="module")
