@@ -4,8 +4,9 @@
   an environment change;
 - the World sets a steady wind once, and again after every fault (a wind change, an
   engine failure that repacks the environment);
-- the sensor suite skips ``update`` for sensors with nothing due (``Sensor.idle``):
-  the readings are those of calling ``update`` on every sensor at every step;
+- the sensor suite takes readings only from the sensors that have one due
+  (``Sensor._take``): the readings are those of calling ``update`` on every sensor
+  at every step;
 - the estimator's compiled Mahony step and the same code run as plain Python
   (``NUMBA_DISABLE_JIT=1``) agree to the last bit.
 """

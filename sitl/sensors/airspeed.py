@@ -8,7 +8,7 @@ hPa: the bridge converts.
 
 from dataclasses import dataclass
 
-from sitl.sensors.noise import FaultEffects, NoiseSpec, Seed, Sensor
+from sitl.sensors.noise import FaultEffects, NoiseSpec, Seed, Sensor, reading_factory
 from sitl.truth import Truth
 
 # Sample rate [Hz]: as the barometer (50 Hz); the brief's rate for the airspeed sensor.
@@ -25,6 +25,9 @@ class AirspeedReading:
 
     time_s: float
     differential_pressure_pa: float
+
+
+_airspeed_reading = reading_factory(AirspeedReading)
 
 
 @dataclass(frozen=True)
@@ -66,3 +69,7 @@ class AirspeedSensor(Sensor[AirspeedReading]):
         """Impact pressure plus its errors."""
         (dp,) = self.channel.measure((truth.impact_pressure_pa,), effects.noise_scale, effects.bias)
         return AirspeedReading(time_s, dp)
+
+    def _measure_clean(self, truth: Truth, time_s: float) -> AirspeedReading:
+        """Impact pressure plus its errors, no faults."""
+        return _airspeed_reading(time_s, self.channel.add1(truth.impact_pressure_pa))

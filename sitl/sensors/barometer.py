@@ -15,6 +15,7 @@ from sitl.sensors.noise import (
     Seed,
     Sensor,
     random_walk_for_steady_state,
+    reading_factory,
 )
 from sitl.truth import Truth
 
@@ -44,6 +45,9 @@ class BaroReading:
     time_s: float
     pressure_pa: float
     temperature_k: float
+
+
+_baro_reading = reading_factory(BaroReading)
 
 
 @dataclass(frozen=True)
@@ -108,3 +112,8 @@ class Barometer(Sensor[BaroReading]):
         )
         (temperature,) = self.temperature.measure((truth.temperature_k,), effects.noise_scale)
         return BaroReading(time_s, pressure, temperature)
+
+    def _measure_clean(self, truth: Truth, time_s: float) -> BaroReading:
+        """Pressure and temperature plus their errors, no faults."""
+        pressure = self.pressure.add1(truth.static_pressure_pa)
+        return _baro_reading(time_s, pressure, self.temperature.add1(truth.temperature_k))

@@ -22,6 +22,7 @@ from sitl.sensors.noise import (
     Seed,
     Sensor,
     random_walk_for_steady_state,
+    reading_factory,
 )
 from sitl.truth import Truth
 
@@ -192,6 +193,11 @@ def offset_by_radii(
 # cos(lat) floor: keeps the east offset finite within 1 mm of the poles.
 _MIN_COS_LAT = 1e-10
 
+# The position error is measured as an offset from the truth [m, NED].
+_NO_OFFSET = (0.0, 0.0, 0.0)
+
+_gps_reading = reading_factory(GpsReading)
+
 
 class Gps(Sensor[GpsReading]):
     """GNSS receiver; BIAS faults shift the position, NED [m]; GPS_LOSS drops the fix."""
@@ -219,6 +225,7 @@ class Gps(Sensor[GpsReading]):
             self.config.velocity_noise(), 3, "velocity", seed, noise_scale
         )
         self._noise_scale = noise_scale
+        self._clean_accuracies = self._accuracies(1.0)
         self._last_fix: GpsReading | None = None
 
     def _accuracies(self, noise_scale: float) -> tuple[float, float, float]:
@@ -229,9 +236,15 @@ class Gps(Sensor[GpsReading]):
         epv = k * math.hypot(slow_v, noise_scale * c.vertical_white_sigma_m)
         return eph, epv, k * noise_scale * c.horizontal_velocity_sigma_mps
 
+    def _measure_clean(self, truth: Truth, time_s: float) -> GpsReading:
+        """The receiver's solution of ``truth``, stamped ``time_s``, no faults."""
+        dn, de, dd = self.position_error.add3(_NO_OFFSET)
+        vn, ve, vd = self.velocity.add3(truth.velocity_ned_mps)
+        return self._fix(truth, time_s, (dn, de, dd), (vn, ve, vd), self._clean_accuracies)
+
     def _measure(self, truth: Truth, time_s: float, effects: FaultEffects) -> GpsReading:
         """The receiver's solution of ``truth``, stamped ``time_s``."""
-        dn, de, dd = self.position_error.measure((0.0, 0.0, 0.0), effects.noise_scale, effects.bias)
+        dn, de, dd = self.position_error.measure(_NO_OFFSET, effects.noise_scale, effects.bias)
         vn, ve, vd = self.velocity.measure(truth.velocity_ned_mps, effects.noise_scale)
         if effects.gps_loss:
             held = self._last_fix
@@ -257,6 +270,20 @@ class Gps(Sensor[GpsReading]):
                 epv_m=math.inf,
                 speed_accuracy_mps=math.inf,
             )
+        accuracies = self._accuracies(effects.noise_scale)
+        return self._fix(truth, time_s, (dn, de, dd), (vn, ve, vd), accuracies)
+
+    def _fix(
+        self,
+        truth: Truth,
+        time_s: float,
+        offset_ned_m: tuple[float, float, float],
+        velocity_ned_mps: tuple[float, float, float],
+        accuracies: tuple[float, float, float],
+    ) -> GpsReading:
+        """A 3D fix at ``truth``'s position moved by ``offset_ned_m`` [m], kept as the last fix."""
+        dn, de, dd = offset_ned_m
+        vn, ve, _ = velocity_ned_mps
         lat, lon, alt = ned_offset_to_geodetic(
             truth.lat_deg, truth.lon_deg, truth.alt_msl_m, dn, de, dd
         )
@@ -266,15 +293,15 @@ class Gps(Sensor[GpsReading]):
             if speed >= self.config.course_min_speed_mps
             else None
         )
-        eph, epv, sacc = self._accuracies(effects.noise_scale)
-        fix = GpsReading(
+        eph, epv, sacc = accuracies
+        fix = _gps_reading(
             time_s=time_s,
             fix_type=GpsFixType.FIX_3D,
             satellites_visible=self.config.satellites_visible,
             lat_deg=lat,
             lon_deg=lon,
             alt_msl_m=alt,
-            velocity_ned_mps=(vn, ve, vd),
+            velocity_ned_mps=velocity_ned_mps,
             ground_speed_mps=speed,
             course_over_ground_deg=course,
             eph_m=eph,

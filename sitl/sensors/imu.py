@@ -22,6 +22,7 @@ from sitl.sensors.noise import (
     NoiseSpec,
     Seed,
     Sensor,
+    reading_factory,
     white_sigma_from_density,
 )
 from sitl.truth import Truth
@@ -61,6 +62,10 @@ class GyroReading:
 
     time_s: float
     angular_rate_body_radps: tuple[float, float, float]
+
+
+_accel_reading = reading_factory(AccelReading)
+_gyro_reading = reading_factory(GyroReading)
 
 
 @dataclass(frozen=True)
@@ -142,6 +147,10 @@ class Accelerometer(Sensor[AccelReading]):
         )
         return AccelReading(time_s, (x, y, z))
 
+    def _measure_clean(self, truth: Truth, time_s: float) -> AccelReading:
+        """Specific force plus its errors, no faults (the reading of every step)."""
+        return _accel_reading(time_s, self.channel.add3(truth.specific_force_body_mps2))
+
 
 class Gyroscope(Sensor[GyroReading]):
     """Angular rate in body FRD [rad/s]; BIAS faults in rad/s."""
@@ -167,3 +176,7 @@ class Gyroscope(Sensor[GyroReading]):
             truth.angular_rate_body_radps, effects.noise_scale, effects.bias
         )
         return GyroReading(time_s, (x, y, z))
+
+    def _measure_clean(self, truth: Truth, time_s: float) -> GyroReading:
+        """Angular rate plus its errors, no faults (the reading of every step)."""
+        return _gyro_reading(time_s, self.channel.add3(truth.angular_rate_body_radps))

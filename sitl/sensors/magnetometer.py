@@ -16,7 +16,8 @@ from datetime import date
 
 from sitl import frames, magnetic
 from sitl.constants import DEG, WGS84_SEMI_MAJOR_AXIS_M
-from sitl.sensors.noise import FaultEffects, NoiseSpec, Seed, Sensor
+from sitl.jit import kernel
+from sitl.sensors.noise import FaultEffects, NoiseSpec, Seed, Sensor, reading_factory
 from sitl.truth import Truth
 
 # A field model: (lat [deg], lon [deg], alt [m], decimal year) -> (north, east, down) [G].
@@ -43,6 +44,22 @@ class MagReading:
 
     time_s: float
     field_body_gauss: tuple[float, float, float]
+
+
+_mag_reading = reading_factory(MagReading)
+
+
+@kernel
+def ned_to_body(
+    q0: float, q1: float, q2: float, q3: float, north: float, east: float, down: float
+) -> tuple[float, float, float]:
+    """A NED vector in body FRD: C^T v, C the body -> NED matrix of quaternion q (w, x, y, z)."""
+    c11, c12, c13, c21, c22, c23, c31, c32, c33 = frames.quaternion_to_dcm(q0, q1, q2, q3)
+    return (
+        c11 * north + c21 * east + c31 * down,
+        c12 * north + c22 * east + c32 * down,
+        c13 * north + c23 * east + c33 * down,
+    )
 
 
 @dataclass(frozen=True)
@@ -91,7 +108,9 @@ class Magnetometer(Sensor[MagReading]):
         self.field_model: FieldModel = field_ned_gauss or magnetic.field_ned_gauss
         self.decimal_year = magnetic.decimal_year(self.config.date)
         self.field_evaluations = 0  # how often the field model ran (the cache's misses)
-        self._cell: tuple[float, float, float, tuple[float, float, float]] | None = None
+        self._cell_m2 = self.config.field_cell_m**2
+        # (lat [deg], lon [deg], alt [m], cos lat, NED field [G]) of the last evaluation
+        self._cell: tuple[float, float, float, float, tuple[float, float, float]] | None = None
 
     def field_ned_gauss(
         self, lat_deg: float, lon_deg: float, alt_m: float
@@ -99,27 +118,31 @@ class Magnetometer(Sensor[MagReading]):
         """The NED field [G] at a position, from the cache when within field_cell_m."""
         cell = self._cell
         if cell is not None:
-            lat0, lon0, alt0, field = cell
+            lat0, lon0, alt0, cos_lat0, field = cell
             north = (lat_deg - lat0) * DEG * WGS84_SEMI_MAJOR_AXIS_M
             dlon = (lon_deg - lon0 + 180.0) % 360.0 - 180.0
-            east = dlon * DEG * WGS84_SEMI_MAJOR_AXIS_M * math.cos(lat0 * DEG)
+            east = dlon * DEG * WGS84_SEMI_MAJOR_AXIS_M * cos_lat0
             up = alt_m - alt0
-            if north * north + east * east + up * up <= self.config.field_cell_m**2:
+            if north * north + east * east + up * up <= self._cell_m2:
                 return field
         field = self.field_model(lat_deg, lon_deg, alt_m, self.decimal_year)
         field = (float(field[0]), float(field[1]), float(field[2]))
         self.field_evaluations += 1
-        self._cell = (lat_deg, lon_deg, alt_m, field)
+        self._cell = (lat_deg, lon_deg, alt_m, math.cos(lat_deg * DEG), field)
         return field
+
+    def _field_body_gauss(self, truth: Truth) -> tuple[float, float, float]:
+        """The true field in body FRD [G] (one compiled call for the rotation)."""
+        n, e, d = self.field_ned_gauss(truth.lat_deg, truth.lon_deg, truth.alt_msl_m)
+        q0, q1, q2, q3 = truth.quaternion
+        return ned_to_body(q0, q1, q2, q3, n, e, d)  # type: ignore[no-any-return]
 
     def _measure(self, truth: Truth, time_s: float, effects: FaultEffects) -> MagReading:
         """The NED field rotated into the body, plus its errors."""
-        n, e, d = self.field_ned_gauss(truth.lat_deg, truth.lon_deg, truth.alt_msl_m)
-        c11, c12, c13, c21, c22, c23, c31, c32, c33 = frames.quaternion_to_dcm(*truth.quaternion)
-        body = (
-            c11 * n + c21 * e + c31 * d,
-            c12 * n + c22 * e + c32 * d,
-            c13 * n + c23 * e + c33 * d,
-        )
+        body = self._field_body_gauss(truth)
         x, y, z = self.channel.measure(body, effects.noise_scale, effects.bias)
         return MagReading(time_s, (x, y, z))
+
+    def _measure_clean(self, truth: Truth, time_s: float) -> MagReading:
+        """The NED field rotated into the body, plus its errors, no faults."""
+        return _mag_reading(time_s, self.channel.add3(self._field_body_gauss(truth)))

@@ -20,8 +20,9 @@ Streams: every process of every channel of every sensor draws from its own numpy
 ``Generator`` (PCG64) seeded by ``SeedSequence(seed, spawn_key=<the names>)``, so a
 stream depends only on the run's seed and its own name: adding, removing or
 reordering sensors, channels or chunk sizes changes no other stream. Normals are
-drawn a chunk at a time (``CHUNK_SAMPLES``) and turned into Python lists, so that
-one sample costs a list lookup and a few float additions.
+drawn a chunk at a time (``CHUNK_SAMPLES``; n draws of size 1 and one of size n give
+the same numbers), the chunk's errors computed in one compiled call and turned into
+a Python list, so that one sample costs a list lookup and a few float additions.
 
 Faults (``Fault``) change a sensor's output between two simulated times: stuck at
 the last value, an extra bias, a noise multiplier, a dropout (no readings), and for
@@ -31,9 +32,9 @@ so that after a fault the streams are those of a run without it.
 
 import math
 import operator
-from collections import deque
-from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from bisect import bisect_right
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, fields, replace
 from enum import Enum
 from typing import Any, Generic, TypeVar
 
@@ -43,7 +44,8 @@ from sitl.jit import kernel
 from sitl.truth import Truth
 
 # Samples drawn per refill of a channel: 1 s of a 250 Hz IMU, 26 s of a 10 Hz GPS.
-# Chosen so that a refill (~20 us) costs < 0.1 us per sample; streams do not depend on it.
+# A refill costs ~0.15 us per sample of 3 components (the normals and the Python list),
+# whatever the size; streams do not depend on it.
 CHUNK_SAMPLES = 256
 
 # Slack [s] when comparing simulated times: far below any physics step (>= 1e-4 s),
@@ -52,6 +54,7 @@ TIME_TOLERANCE_S = 1e-9
 
 Vector = tuple[float, ...]
 _add = operator.add  # (map(_add, a, b): a vector sum without a Python loop)
+_floor = math.floor
 Seed = int | np.random.SeedSequence  # a run's seed: an integer or numpy's SeedSequence
 
 
@@ -111,6 +114,43 @@ def gauss_markov_path(start: np.ndarray, phi: float, increments: np.ndarray) -> 
     return path
 
 
+@kernel
+def error_chunk(
+    start: np.ndarray,
+    phi: float,
+    walk_normals: np.ndarray,
+    walk_q: np.ndarray,
+    constant_bias: np.ndarray,
+    white_normals: np.ndarray,
+    white_sigma: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(bias, white, bias + white, last b) of one chunk, normals of shape (n, dim).
+
+    b[k] = phi b[k-1] + walk_normals[k] walk_q (b[-1] = start), bias = b + constant_bias,
+    white = white_normals white_sigma: element by element the numpy expressions
+    ``gauss_markov_path(start, phi, walk_normals * walk_q) + constant_bias`` and
+    ``white_normals * white_sigma``, to the bit, in one call.
+    """
+    n, dim = white_normals.shape
+    bias = np.empty((n, dim))
+    white = np.empty((n, dim))
+    total = np.empty((n, dim))
+    end = np.empty(dim)
+    for j in range(dim):
+        b = start[j]
+        q = walk_q[j]
+        c = constant_bias[j]
+        s = white_sigma[j]
+        for k in range(n):
+            b = phi * b + walk_normals[k, j] * q
+            w = white_normals[k, j] * s
+            bias[k, j] = b + c
+            white[k, j] = w
+            total[k, j] = (b + c) + w
+        end[j] = b
+    return bias, white, total, end
+
+
 @dataclass(frozen=True)
 class NoiseSpec:
     """Error model of one measured vector, in the measurement's unit u.
@@ -147,9 +187,10 @@ def _components(value: float | Sequence[float], dim: int) -> np.ndarray:
 class NoiseChannel:
     """The seeded error of one dim-component measurement sampled every period_s.
 
-    ``measure(true)`` adds the next error sample to a true vector. Samples are
-    consumed one per call, whatever the caller's clock: the bias process advances
-    by one nominal period per sample.
+    ``measure(true)`` adds the next error sample to a true vector (``add1`` and
+    ``add3``: the same without faults, faster). Samples are consumed one per call,
+    whatever the caller's clock: the bias process advances by one nominal period per
+    sample.
     """
 
     def __init__(
@@ -184,17 +225,21 @@ class NoiseChannel:
         self._state = self.initial_bias.copy()
         self._has_white = bool(np.any(self.white_sigma > 0.0))
         self._has_walk = bool(np.any(self.walk_q > 0.0))
-        self._total: list[list[float]] = []
-        self._white: list[list[float]] = []
-        self._bias_rows: list[list[float]] = []
-        self._k = 0
+        self._quantised = self.quantum > 0.0
+        self._zeros = np.zeros(dim)
+        # the chunk's bias + white noise, one list of dim floats per sample (dim > 1)
+        # or one float per sample (dim == 1); its bias and white noise as arrays
+        self._total: list[Any] = []
+        self._white = np.zeros((0, dim))
+        self._bias = np.zeros((0, dim))
+        self._k = 0  # samples of the chunk taken
 
     @property
     def bias_state(self) -> np.ndarray:
         """Constant bias plus bias process at the last sample taken [u]."""
         if self._k == 0:
             return self.constant_bias + self._state
-        return np.asarray(self._bias_rows[self._k - 1])
+        return self._bias[self._k - 1].copy()
 
     @property
     def stationary_bias_sigma(self) -> np.ndarray:
@@ -206,21 +251,56 @@ class NoiseChannel:
     def _refill(self) -> None:
         """Draw the next chunk of white noise and bias process."""
         n, dim = self._chunk, self.dim
+        # a process without noise multiplies zeros by zeros, as it added zeros before
         if self._has_white:
-            white = self._white_rng.standard_normal((n, dim)) * self.white_sigma
+            white_normals, white_sigma = self._white_rng.standard_normal((n, dim)), self.white_sigma
         else:
-            white = np.zeros((n, dim))
+            white_normals, white_sigma = np.zeros((n, dim)), self._zeros
         if self._has_walk:
-            increments = self._walk_rng.standard_normal((n, dim)) * self.walk_q
+            walk_normals, walk_q = self._walk_rng.standard_normal((n, dim)), self.walk_q
         else:
-            increments = np.zeros((n, dim))
-        path = gauss_markov_path(self._state, self.phi, increments)
-        self._state = path[-1].copy()
-        bias = path + self.constant_bias
-        self._bias_rows = bias.tolist()
-        self._white = white.tolist()
-        self._total = (bias + white).tolist()
+            walk_normals, walk_q = np.zeros((n, dim)), self._zeros
+        self._bias, self._white, total, self._state = error_chunk(
+            self._state,
+            self.phi,
+            walk_normals,
+            walk_q,
+            self.constant_bias,
+            white_normals,
+            white_sigma,
+        )
+        self._total = total.ravel().tolist() if dim == 1 else total.tolist()
         self._k = 0
+
+    def add1(self, true: float) -> float:
+        """``measure((true,))[0]`` of a one-component channel [u]."""
+        if self._quantised:
+            return self.measure((true,))[0]
+        k = self._k
+        try:
+            error = self._total[k]
+        except IndexError:
+            self._refill()
+            k = 0
+            error = self._total[0]
+        self._k = k + 1
+        return true + error  # type: ignore[no-any-return]
+
+    def add3(self, true: Sequence[float]) -> tuple[float, float, float]:
+        """``measure(true)`` of a three-component channel [u]."""
+        if self._quantised:
+            x, y, z = self.measure(true)
+            return x, y, z
+        k = self._k
+        try:
+            ex, ey, ez = self._total[k]
+        except IndexError:
+            self._refill()
+            k = 0
+            ex, ey, ez = self._total[0]
+        self._k = k + 1
+        x, y, z = true
+        return x + ex, y + ey, z + ez
 
     def measure(
         self,
@@ -234,12 +314,13 @@ class NoiseChannel:
             self._refill()
             k = 0
         self._k = k + 1
-        error = self._total[k]
+        error = [self._total[k]] if self.dim == 1 else self._total[k]
         if noise_scale == 1.0 and extra_bias is None and self.quantum <= 0.0:
             return tuple(map(_add, true, error))  # the common case: the sum only
         if noise_scale != 1.0:
             more = noise_scale - 1.0
-            error = [e + more * w for e, w in zip(error, self._white[k], strict=True)]
+            white = self._white[k].tolist()
+            error = [e + more * w for e, w in zip(error, white, strict=True)]
         if extra_bias is not None:
             error = [e + b for e, b in zip(error, extra_bias, strict=True)]
         values = [x + e for x, e in zip(true, error, strict=True)]
@@ -253,19 +334,25 @@ T = TypeVar("T")
 
 
 class DelayLine(Generic[T]):
-    """Items stamped with simulated time, read back as they were some time ago."""
+    """Items stamped with simulated time, read back as they were some time ago.
+
+    Two lists, stamps and items: ``at`` is a binary search and one deletion of the
+    items it drops.
+    """
 
     def __init__(self) -> None:
         """An empty line."""
-        self._items: deque[tuple[float, T]] = deque()
+        self._times: list[float] = []
+        self._items: list[T] = []
 
     def __len__(self) -> int:
         """Items held."""
-        return len(self._items)
+        return len(self._times)
 
     def push(self, time_s: float, item: T) -> None:
         """Add ``item`` stamped ``time_s`` [s] (times must not decrease)."""
-        self._items.append((time_s, item))
+        self._times.append(time_s)
+        self._items.append(item)
 
     def at(self, time_s: float) -> T:
         """The newest item stamped at or before ``time_s`` (the oldest if none is).
@@ -273,13 +360,14 @@ class DelayLine(Generic[T]):
         Items older than the one returned are dropped: ask with times that do not
         decrease.
         """
-        items = self._items
-        if not items:
+        times = self._times
+        if not times:
             raise LookupError("the delay line is empty")
-        limit = time_s + TIME_TOLERANCE_S
-        while len(items) > 1 and items[1][0] <= limit:
-            items.popleft()
-        return items[0][1]
+        newest = bisect_right(times, time_s + TIME_TOLERANCE_S) - 1
+        if newest > 0:
+            del times[:newest]
+            del self._items[:newest]
+        return self._items[0]
 
 
 class FaultKind(Enum):
@@ -366,6 +454,33 @@ NO_FAULTS = FaultEffects()
 
 R = TypeVar("R")
 
+
+def reading_factory(cls: type[R]) -> Callable[..., R]:
+    """A constructor of the frozen, slotted dataclass ``cls``: ``make(*values) == cls(*values)``.
+
+    The frozen dataclass's own ``__init__`` calls ``object.__setattr__`` once per field
+    (~0.3 us for two fields, ~1.5 us for twelve); this one sets the slots through their
+    descriptors: the same object (equal, same hash and repr) in about half the time,
+    for the readings built at every step. Arguments by position or by field name, all
+    of them; ``cls`` must have no ``__post_init__``. (Generated source, as dataclasses
+    and namedtuple generate theirs.)
+    """
+    if "__slots__" not in cls.__dict__ or hasattr(cls, "__post_init__"):
+        raise TypeError(f"{cls.__name__} is not a slotted dataclass without __post_init__")
+    names = [f.name for f in fields(cls)]  # type: ignore[arg-type]
+    namespace: dict[str, Any] = {"_new": object.__new__, "_cls": cls}
+    namespace.update({f"_set_{name}": cls.__dict__[name].__set__ for name in names})
+    body = "".join(f"    _set_{name}(_reading, {name})\n" for name in names)
+    source = (
+        f"def make({', '.join(names)}):\n    _reading = _new(_cls)\n{body}    return _reading\n"
+    )
+    exec(source, namespace)  # our own source, from the dataclass's field names
+    make: Callable[..., R] = namespace["make"]
+    make.__qualname__ = f"reading_factory({cls.__name__})"
+    make.__doc__ = f"A {cls.__name__} of the fields given, as {cls.__name__}(...) builds it."
+    return make
+
+
 BASIC_FAULTS = frozenset({FaultKind.STUCK, FaultKind.BIAS, FaultKind.NOISE, FaultKind.DROPOUT})
 
 
@@ -376,7 +491,8 @@ class Sensor(Generic[R]):
     decreasing): it returns a reading when one is due (at times k / rate_hz, the
     first at the first call) and None otherwise. A reading at time t measures the
     truth of t - latency_s (the oldest truth seen, until there is one so old) and is
-    stamped t. Subclasses give ``_measure``.
+    stamped t. Subclasses give ``_measure`` (any faults) and may give a faster
+    ``_measure_clean`` (no faults: the same numbers).
     """
 
     supported_faults: frozenset[FaultKind] = BASIC_FAULTS
@@ -463,7 +579,7 @@ class Sensor(Generic[R]):
         """True when ``update(truth)`` would give no reading and it has done its work.
 
         That is when no reading is due and time does not go back: the time is noted
-        and the truth delayed as ``update`` does (the suite's shortcut at most steps).
+        and the truth delayed as ``update`` does.
         """
         t = truth.time_s
         if t < self._next_due_s and t >= self._last_time_s:
@@ -486,15 +602,27 @@ class Sensor(Generic[R]):
             self._delay.push(t, truth)
         if t < self._next_due_s:
             return None
-        self._next_due_s = (math.floor((t + TIME_TOLERANCE_S) * self.rate_hz) + 1) * self.period_s
-        self._next_due_s -= TIME_TOLERANCE_S
-        source = truth if self._delay is None else self._delay.at(t - self.latency_s)
+        return self._take(truth, t)
+
+    def _take(self, truth: Truth, t: float) -> R | None:
+        """The reading due at ``t`` = ``truth.time_s`` [s], or None (a dropout).
+
+        ``update`` without its checks: the caller has refused time going back, delayed
+        the truth and found a reading due (``SensorSuite.sample`` does it for all).
+        """
+        self._last_time_s = t
+        self._next_due_s = (
+            _floor((t + TIME_TOLERANCE_S) * self.rate_hz) + 1
+        ) * self.period_s - TIME_TOLERANCE_S
+        delay = self._delay
+        source = truth if delay is None else delay.at(t - self.latency_s)
         effects = self._effects(t) if self._faults else NO_FAULTS
-        reading = self._measure(source, t, effects)
-        if effects is NO_FAULTS:
+        if effects is NO_FAULTS:  # (no faults, or none acting now)
+            reading = self._measure_clean(source, t)
             self._held = None
             self._last_output = reading
             return reading
+        reading = self._measure(source, t, effects)
         if effects.stuck:
             if self._held is None:
                 self._held = reading if self._last_output is None else self._last_output
@@ -514,3 +642,7 @@ class Sensor(Generic[R]):
     def _measure(self, truth: Truth, time_s: float, effects: FaultEffects) -> R:
         """The reading stamped ``time_s`` of ``truth`` under ``effects``."""
         raise NotImplementedError
+
+    def _measure_clean(self, truth: Truth, time_s: float) -> R:
+        """``_measure(truth, time_s, NO_FAULTS)``; subclasses give a faster one."""
+        return self._measure(truth, time_s, NO_FAULTS)

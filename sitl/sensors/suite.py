@@ -21,6 +21,7 @@ A configuration is a frozen dataclass, or a TOML/JSON file of the same shape::
 """
 
 import json
+import math
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
@@ -180,20 +181,37 @@ class SensorSuite:
         )
         self.sensors: dict[str, Sensor[Any]] = {s.name: s for s in candidates if s is not None}
         self._order = tuple(self.sensors.values())
+        # sample() does each sensor's update() for it: one time check for all, the truth
+        # appended to the delay lines, and a sensor's work only when a reading is due
+        self._last_time_s = -math.inf
+        self._delay_lines = tuple(s._delay for s in self._order if s._delay is not None)
 
     def __getitem__(self, name: str) -> Sensor[Any]:
         """The sensor called ``name`` or its short name (KeyError if not configured)."""
         return self.sensors[SENSOR_ALIASES.get(name, name)]
 
     def sample(self, truth: Truth) -> list[Reading]:
-        """The readings due at ``truth.time_s`` [s], in the suite's fixed order."""
+        """The readings due at ``truth.time_s`` [s], in the suite's fixed order.
+
+        The readings of calling every sensor's ``update(truth)`` (which refuses time
+        going back), for less: most sensors at most steps have nothing due.
+        """
+        t = truth.time_s
+        if t < self._last_time_s and self._order:
+            first = self._order[0]
+            raise ValueError(
+                f"{first.name}: time went back from {self._last_time_s} s to {t} s; "
+                "reset the sensors"
+            )
+        self._last_time_s = t
+        for line in self._delay_lines:
+            line.push(t, truth)
         readings = []
         for sensor in self._order:
-            if sensor.idle(truth):
-                continue  # (most sensors at most steps: no call to update)
-            reading = sensor.update(truth)
-            if reading is not None:
-                readings.append(reading)
+            if not t < sensor._next_due_s:  # (as update decides: a reading is due)
+                reading = sensor._take(truth, t)
+                if reading is not None:
+                    readings.append(reading)
         return readings
 
     def inject(self, name: str, fault: Fault) -> None:
