@@ -1,8 +1,9 @@
 """The autopilot's loops have the right signs, limits and anti-windup."""
 
 import math
-from dataclasses import fields, replace
+from dataclasses import replace
 
+import numpy as np
 import pytest
 
 from sitl.autopilot import control
@@ -34,7 +35,7 @@ def estimate(**overrides) -> Estimate:
         "gps_ok": True,
     }
     values.update(overrides)
-    return Estimate(**{f.name: values[f.name] for f in fields(Estimate)})
+    return Estimate(**{name: values[name] for name in Estimate._fields})
 
 
 def test_roll_loop_signs_and_damping():
@@ -61,14 +62,14 @@ def test_pitch_loop_signs_damping_and_turn_feed_forward():
 
 
 def test_integrators_clip_and_do_not_wind_up_at_a_saturated_output():
-    state = AttitudeState()
+    state, level = AttitudeState(), estimate()
     for _ in range(100_000):  # 400 s of a huge bank error: the aileron saturates at once
-        aileron, state = control.roll_step(3.0, estimate(), state, P, DT)
+        aileron, state = control.roll_step(3.0, level, state, P, DT)
     assert aileron == 1.0
     assert state.roll_integrator == 0.0  # frozen: the output sat at its limit throughout
-    state = AttitudeState()
+    state, integral_only, level = AttitudeState(), replace(P, roll_kp=0.0), estimate()
     for _ in range(100_000):  # a small error that never saturates: clipped at its limit
-        _, state = control.roll_step(0.05, estimate(), state, replace(P, roll_kp=0.0), DT)
+        _, state = control.roll_step(0.05, level, state, integral_only, DT)
     assert state.roll_integrator == pytest.approx(P.roll_integrator_max)
 
 
@@ -158,3 +159,155 @@ def test_params_per_profile_and_validation():
     with pytest.raises(ValueError, match="airspeeds"):
         replace(C172_PARAMS, cruise_airspeed_mps=30.0)
     assert isinstance(C172_PARAMS, AutopilotParams)
+
+
+# --- the flat (inlined) steps against the readable helpers, bit for bit
+
+
+def same_bits(a: float, b: float) -> bool:
+    """Equal as IEEE doubles: the same value and sign of zero, or both NaN."""
+    if math.isnan(a) or math.isnan(b):
+        return math.isnan(a) and math.isnan(b)
+    return a == b and math.copysign(1.0, a) == math.copysign(1.0, b)
+
+
+def reference_attitude(bank_cmd, pitch_cmd, throttle, e, state, p, dt):
+    """attitude_step written with _clip and _integrate (the loops' readable form)."""
+    clip, integrate = control._clip, control._integrate
+    error = bank_cmd - e.roll_rad
+    raw = p.roll_kp * error + state.roll_integrator - p.roll_kd * e.rates_body_radps[0]
+    aileron = clip(raw, -1.0, 1.0)
+    roll_i = integrate(
+        state.roll_integrator, p.roll_ki * error * dt, raw, -1.0, 1.0, p.roll_integrator_max
+    )
+    bank = control._bank_for_compensation(e)
+    error = pitch_cmd - e.pitch_rad
+    raw = (
+        p.trim_elevator
+        + p.pitch_kp * error
+        + state.pitch_integrator
+        - p.pitch_kd * e.rates_body_radps[1]
+        + p.pitch_turn_ff * (1.0 / math.cos(bank) - 1.0)
+    )
+    elevator = clip(raw, -1.0, 1.0)
+    pitch_i = integrate(
+        state.pitch_integrator, p.pitch_ki * error * dt, raw, -1.0, 1.0, p.pitch_integrator_max
+    )
+    r_error = e.rates_body_radps[2] - control.coordinated_yaw_rate_radps(e)
+    rudder = clip(-p.yaw_damper_kd * r_error + p.rudder_aileron_ff * aileron, -1.0, 1.0)
+    surfaces = (aileron, elevator, rudder, clip(throttle, p.throttle_min, p.throttle_max))
+    return surfaces, (roll_i, pitch_i)
+
+
+def reference_tecs(alt_cmd, speed_cmd, alt, e, state, p, dt):
+    """tecs_step written with _clip and _integrate: (outputs, new state)."""
+    clip, integrate, g = control._clip, control._integrate, control.STANDARD_GRAVITY_MPS2
+    airspeed, w = e.airspeed_mps, p.tecs_speed_filter_radps
+    v_f = airspeed if state.airspeed_filtered_mps is None else state.airspeed_filtered_mps
+    v_rate = state.airspeed_rate_mps2
+    residual = airspeed - v_f
+    v_f += (v_rate + 2.0 * w * residual) * dt
+    v_rate += w * w * residual * dt
+    speed = max(v_f, control.MIN_CONTROL_AIRSPEED_MPS)
+    climb_dem = clip(
+        (alt_cmd - alt) / p.tecs_height_time_constant_s,
+        -p.tecs_max_sink_rate_mps,
+        p.tecs_max_climb_rate_mps,
+    )
+    speed_cmd = clip(speed_cmd, p.min_airspeed_mps, p.max_airspeed_mps)
+    accel_dem = clip(
+        (speed_cmd - v_f) / p.tecs_speed_time_constant_s,
+        -p.tecs_max_accel_mps2,
+        p.tecs_max_accel_mps2,
+    )
+    spe_dem, ske_dem = g * climb_dem, speed * accel_dem
+    spe, ske = g * -e.velocity_ned_mps[2], speed * v_rate
+    ste_dem = spe_dem + ske_dem
+    ste_error = ste_dem - (spe + ske)
+    turn = 1.0 / math.cos(control._bank_for_compensation(e)) ** 2 - 1.0
+    raw = (
+        p.trim_throttle
+        + p.tecs_throttle_ff * ste_dem
+        + p.tecs_throttle_kp * ste_error
+        + state.throttle_integrator
+        + p.tecs_turn_throttle_ff * turn
+    )
+    under = airspeed < p.min_airspeed_mps
+    if under:
+        raw = p.throttle_max
+    throttle = clip(raw, p.throttle_min, p.throttle_max)
+    throttle_i = integrate(
+        state.throttle_integrator,
+        p.tecs_throttle_ki * ste_error * dt,
+        raw,
+        p.throttle_min,
+        p.throttle_max,
+        1.0,
+    )
+    weight = 2.0 if under else p.tecs_speed_weight
+    seb_dem = spe_dem * (2.0 - weight) - ske_dem * weight
+    seb_error = seb_dem - (spe * (2.0 - weight) - ske * weight)
+    gain = 1.0 / (g * speed)
+    pitch_i = state.pitch_integrator_rad
+    if pitch_i is None:
+        pitch_i = e.pitch_rad - gain * seb_dem
+    raw = pitch_i + gain * (seb_dem + p.tecs_pitch_damping * seb_error)
+    pitch = clip(raw, p.pitch_min_rad, p.pitch_max_rad)
+    pitch_i = integrate(
+        pitch_i,
+        p.tecs_pitch_ki * gain * seb_error * dt,
+        raw,
+        p.pitch_min_rad,
+        p.pitch_max_rad,
+        p.pitch_max_rad - p.pitch_min_rad,
+    )
+    out = (pitch, throttle, climb_dem, accel_dem, ste_error, seb_error)
+    return out, (throttle_i, pitch_i, v_f, v_rate)
+
+
+def random_cases(n=400, seed=11):
+    """Estimates, commands and states over and beyond every limit, some NaN and -0.0."""
+    rng = np.random.default_rng(seed)
+    special = (math.nan, -0.0, 0.0, math.radians(60.0), -math.radians(60.0), 1.0, -1.0)
+    for k in range(n):
+        pick = lambda scale: (  # noqa: E731
+            special[rng.integers(len(special))] if rng.random() < 0.1 else rng.normal(0.0, scale)
+        )
+        e = estimate(
+            roll_rad=pick(1.0),
+            pitch_rad=pick(0.3),
+            rates_body_radps=(pick(0.5), pick(0.5), pick(0.5)),
+            velocity_ned_mps=(50.0, 0.0, pick(5.0)),
+            airspeed_mps=abs(pick(30.0)) + (0.0 if k % 7 == 0 else 20.0),
+        )
+        attitude = AttitudeState(pick(0.3), pick(0.3))
+        tecs_state = (
+            TecsState()
+            if k % 5 == 0
+            else TecsState(pick(0.5), pick(0.3), 40.0 + pick(10.0), pick(1.0))
+        )
+        yield e, (pick(1.0), pick(0.5), 0.5 + pick(1.0)), attitude, tecs_state, pick(100.0)
+
+
+def test_attitude_and_tecs_steps_are_their_readable_forms_bit_for_bit():
+    for e, (bank, pitch, throttle), attitude, tecs_state, alt_error in random_cases():
+        controls, new_attitude = control.attitude_step(bank, pitch, throttle, e, attitude, P, DT)
+        surfaces, integrators = reference_attitude(bank, pitch, throttle, e, attitude, P, DT)
+        got = (controls.aileron, controls.elevator, controls.rudder, controls.throttle)
+        assert all(map(same_bits, got, surfaces)), (e, bank, pitch, attitude)
+        assert all(map(same_bits, new_attitude, integrators))
+        # the single loops: the same bits as the combined step
+        aileron, roll_state = control.roll_step(bank, e, attitude, P, DT)
+        elevator, pitch_state = control.pitch_step(pitch, e, attitude, P, DT)
+        assert same_bits(aileron, surfaces[0]) and same_bits(elevator, surfaces[1])
+        assert same_bits(roll_state.roll_integrator, integrators[0])
+        assert same_bits(pitch_state.pitch_integrator, integrators[1])
+        assert same_bits(control.rudder_step(aileron, e, P), surfaces[2])
+        out, new_state = control.tecs_step(
+            2000.0 + alt_error, 50.0 + bank * 20.0, 2000.0, e, tecs_state, P, DT
+        )
+        want_out, want_state = reference_tecs(
+            2000.0 + alt_error, 50.0 + bank * 20.0, 2000.0, e, tecs_state, P, DT
+        )
+        assert all(map(same_bits, out, want_out)), (e, tecs_state)
+        assert all(map(same_bits, new_state, want_state))

@@ -1,9 +1,11 @@
 """L1 guidance on known geometry (Park, Deyst & How 2004; AP_L1_Control's form)."""
 
 import math
+import random
 
 import pytest
 
+from sitl.autopilot import guidance as g
 from sitl.autopilot.guidance import LocalFrame, l1_distance_m, l1_gain, l1_leg, l1_loiter
 
 PERIOD_S, DAMPING = 17.0, 0.75
@@ -78,3 +80,93 @@ def test_local_frame_round_trip_and_scale():
     # across the antimeridian the short way round
     date_line = LocalFrame(0.0, 179.9995)
     assert date_line.to_ne(0.0, -179.9995)[1] == pytest.approx(111.3, rel=1e-2)
+
+
+# --- the flat (inlined) L1 steps against their readable form, bit for bit
+
+
+def same_bits(a: float, b: float) -> bool:
+    """Equal as IEEE doubles (value and sign of zero), or both NaN."""
+    if math.isnan(a) or math.isnan(b):
+        return math.isnan(a) and math.isnan(b)
+    return a == b and math.copysign(1.0, a) == math.copysign(1.0, b)
+
+
+def reference_leg(position, velocity_ne, start, end, period, damping, heading):
+    """l1_leg written with the vector helpers and _clip: (accel, cross, dist, along, nu, phase)."""
+    velocity, speed = g._ground_velocity(velocity_ne, heading)
+    l1 = l1_distance_m(speed, period, damping)
+    leg = (end[0] - start[0], end[1] - start[1])
+    leg_length = math.hypot(*leg)
+    from_start = (position[0] - start[0], position[1] - start[1])
+    to_end = (position[0] - end[0], position[1] - end[1])
+    if leg_length < 1e-3:
+        nu, phase, cross, along = g._to_point_nu(to_end, velocity), "to-end", 0.0, 0.0
+    else:
+        direction = (leg[0] / leg_length, leg[1] / leg_length)
+        along, cross = g._dot(from_start, direction), g._cross(direction, from_start)
+        start_distance = math.hypot(*from_start)
+        if start_distance > l1 and along / max(start_distance, 1.0) < g.BEHIND_START_COSINE:
+            nu, phase = g._to_point_nu(from_start, velocity), "to-start"
+        elif along > leg_length + speed * g.PAST_END_TIME_S:
+            nu, phase = g._to_point_nu(to_end, velocity), "to-end"
+        else:
+            nu2 = math.atan2(g._cross(velocity, direction), g._dot(velocity, direction))
+            sine = g._clip(-cross / max(l1, 0.1), -g.MAX_SINE_NU1, g.MAX_SINE_NU1)
+            nu, phase = math.asin(sine) + nu2, "track"
+    nu = g._clip(nu, -math.pi / 2.0, math.pi / 2.0)
+    accel = l1_gain(damping) * speed * speed / l1 * math.sin(nu)
+    return accel, cross, math.hypot(*to_end), along, nu, phase
+
+
+def reference_loiter(position, velocity_ne, center, radius, direction, period, damping, heading):
+    """l1_loiter written with the vector helpers and _clip."""
+    velocity, speed = g._ground_velocity(velocity_ne, heading)
+    l1 = l1_distance_m(speed, period, damping)
+    offset = (position[0] - center[0], position[1] - center[1])
+    distance = math.hypot(*offset)
+    unit = g._unit(offset, g._unit(velocity, (1.0, 0.0)))
+    nu = g._clip(g._to_point_nu(offset, velocity), -math.pi / 2.0, math.pi / 2.0)
+    capture = l1_gain(damping) * speed * speed / l1 * math.sin(nu)
+    omega = 2.0 * math.pi / period
+    radial_speed, radial_error = g._dot(velocity, unit), distance - radius
+    kx, kv = omega * omega, 2.0 * damping * omega
+    pd = radial_error * kx + radial_speed * kv
+    tangential = g._cross(unit, velocity) * direction
+    if radial_speed > 0.0 and tangential < 0.0:
+        pd = max(pd, 0.0)
+    centripetal = tangential * tangential / max(0.5 * radius, radius + radial_error)
+    circle = direction * (pd + centripetal)
+    if radial_error > 0.0 and direction * capture < direction * circle:
+        return capture, radial_error, distance, 0.0, nu, "capture"
+    return circle, radial_error, distance, 0.0, nu, "circle"
+
+
+def test_l1_leg_and_loiter_are_their_readable_forms_bit_for_bit():
+    rng = random.Random(3)
+    special = (math.nan, -0.0, 0.0, 0.05, 1e-4)
+
+    def pick(scale):
+        return special[rng.randrange(len(special))] if rng.random() < 0.1 else rng.gauss(0, scale)
+
+    phases = set()
+    for k in range(600):
+        position, velocity = (pick(3000.0), pick(3000.0)), (pick(40.0), pick(40.0))
+        start = (pick(2000.0), pick(2000.0))
+        end = start if k % 17 == 0 else (pick(5000.0), pick(5000.0))  # some degenerate
+        heading, radius, direction = pick(2.0), abs(pick(600.0)) + 50.0, 1 if k % 2 else -1
+        got = l1_leg(position, velocity, start, end, PERIOD_S, DAMPING, heading)
+        want = reference_leg(position, velocity, start, end, PERIOD_S, DAMPING, heading)
+        assert got.phase == want[5] and all(map(same_bits, got[:5], want[:5])), (k, got, want)
+        phases.add(got.phase)
+        if k % 3 == 0:  # near the circle: the circle's law, not the capture
+            bearing = rng.uniform(-math.pi, math.pi)
+            near = radius + pick(30.0)
+            position = (start[0] + near * math.cos(bearing), start[1] + near * math.sin(bearing))
+        got = l1_loiter(position, velocity, start, radius, direction, PERIOD_S, DAMPING, heading)
+        want = reference_loiter(
+            position, velocity, start, radius, direction, PERIOD_S, DAMPING, heading
+        )
+        assert got.phase == want[5] and all(map(same_bits, got[:5], want[:5])), (k, got, want)
+        phases.add(got.phase)
+    assert phases == {"track", "to-start", "to-end", "capture", "circle"}

@@ -148,8 +148,9 @@ def test_takeoff_and_landing_parameters_are_validated():
 def test_an_autopilot_without_a_ground_start_keeps_the_air_start_takeoff():
     """TAKEOFF in the air (no runway under the wheels) climbs on its course as before."""
     pilot = Autopilot(C172_PARAMS, (), HOME, mode=Mode.TAKEOFF)
-    airborne = replace(estimate_at(40.0), alt_msl_m=HOME.alt_msl_m + 300.0, airspeed_mps=50.0,
-                       calibrated_airspeed_mps=46.0)  # fmt: skip
+    airborne = estimate_at(40.0)._replace(
+        alt_msl_m=HOME.alt_msl_m + 300.0, airspeed_mps=50.0, calibrated_airspeed_mps=46.0
+    )
     pilot.update(airborne, 0.004)
     assert pilot.status is not None and pilot.status.phase is None
     assert not [e for e in pilot.events if e.kind == "takeoff"]

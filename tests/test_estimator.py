@@ -2,6 +2,7 @@
 1000 m and 50 m/s, straight then in a steady 30 deg turn, every sensor reading fed to
 the estimator; a 20 s GPS loss; startup from a wrong attitude; from_truth."""
 
+import bisect
 import math
 
 import numpy as np
@@ -10,9 +11,19 @@ import pytest
 from sitl import atmosphere, frames
 from sitl.aircraft import load_aircraft
 from sitl.autopilot.estimator import (
+    MAHONY_ACCEL,
+    MAHONY_MAG,
+    NAV_DOWN,
+    NAV_EAST,
+    NAV_NORTH,
+    NAV_SIZE,
     Estimate,
     Estimator,
     EstimatorConfig,
+    _Axis,
+    _ForceHistory,
+    _gyro_step,
+    mahony_step,
     pressure_altitude_m,
 )
 from sitl.environment import Environment
@@ -204,3 +215,94 @@ def test_before_the_first_fix_it_levels_on_the_accelerometer_and_reports_no_gps(
     assert not e.gps_ok and estimator.home is None
     assert math.degrees(e.roll_rad) == pytest.approx(20.0, abs=1e-9)
     assert e.pitch_rad == pytest.approx(0.0, abs=1e-12)
+
+
+def test_the_gyro_kernel_propagates_the_axes_as_axis_propagate_does():
+    """_gyro_step's inline propagation and history are _Axis.propagate's, to the bit."""
+    rng = np.random.default_rng(5)
+    estimator = Estimator()
+    nav = np.zeros(NAV_SIZE)
+    nav[:9] = rng.normal(size=9)
+    reference = nav.copy()
+    axes = [_Axis(reference, i, 2.0) for i in (NAV_NORTH, NAV_EAST, NAV_DOWN)]
+    history = _ForceHistory(rows=4)
+    q = frames.euler_to_quaternion(0.1, -0.05, 2.0)
+    bias, gravity, dt = (0.001, -0.002, 0.0005), 9.79, 0.004
+    integral = np.zeros(3)
+    for k in range(3):
+        gyro, accel = tuple(rng.normal(0.0, 0.1, 3)), (0.3, -0.2, -9.7 + 0.1 * k)
+        mag = (0.22, 0.05, 0.41)
+        args = (q, bias, gyro, accel, mag, (0.0, 0.0, 0.0), MAHONY_ACCEL | MAHONY_MAG, gravity,
+                0.15, estimator._gains, dt)  # fmt: skip
+        f_ned = mahony_step(*args)[3]
+        q, bias, _, euler, room = _gyro_step(*args, k * dt, nav, history.rows, history.span)
+        for axis, force in zip(axes, (f_ned[0], f_ned[1], f_ned[2] + gravity), strict=True):
+            axis.propagate(force, dt)
+        roll, pitch, heading = frames.quaternion_to_euler(*q)
+        assert euler == (roll, pitch, frames.wrap_pi(heading))
+        integral = [s + f * dt for s, f in zip(integral, f_ned, strict=True)]
+        assert history.at(k * dt) == tuple(integral)
+        assert room == 4 - (k + 1)
+    assert nav[:9].tobytes() == reference[:9].tobytes()
+
+
+def test_a_growing_force_history_gives_the_same_estimates():
+    """Four rows to start with: the history grows (and moves) and nothing changes."""
+    _, readings = fly(12.0, seed=4, turn_at_s=6.0)
+    default, small = Estimator(), Estimator()
+    small._force_history = _ForceHistory(rows=4)
+    for reading in readings:
+        default.update(reading)
+        small.update(reading)
+        assert small.estimate() == default.estimate()
+    assert default.estimate().gps_ok
+    assert len(small._force_history.rows) == 512  # 2 s at 250 Hz keep 501: grown 4 -> 512
+
+
+def test_update_all_is_update_of_each_reading():
+    _, readings = fly(3.0, seed=6)
+    one, batched = Estimator(), Estimator()
+    for k in range(0, len(readings), 3):
+        chunk = readings[k : k + 3]
+        for reading in chunk:
+            one.update(reading)
+        batched.update_all(chunk)
+        assert batched.estimate() == one.estimate()
+
+
+def test_the_history_lookup_is_bisect_left_and_the_nearer_neighbour():
+    """_ForceHistory.at: the row nearest a time as the deque and bisect found it."""
+    history = _ForceHistory(rows=16)
+    times = [0.1 * k + 0.001 * (k % 3) for k in range(12)]
+    history.span[:] = (3, 12)  # rows 3..11 kept
+    for k, t in enumerate(times):
+        history.rows[k] = (t, k, -k, 2.0 * k)
+    kept = times[3:12]
+    for time_s in (0.25, 0.3, 0.3015, 0.33, 0.35, 0.9, 1.15, 1.3, 0.2, 0.19):
+        i = min(bisect.bisect_left(kept, time_s), len(kept) - 1)
+        if i > 0 and abs(kept[i - 1] - time_s) < abs(kept[i] - time_s):
+            i -= 1
+        k = i + 3
+        expected = (float(k), float(-k), 2.0 * k) if kept[0] <= time_s + 0.1 else None
+        assert history.at(time_s) == expected, time_s
+    history.span[:] = (5, 5)
+    assert history.at(0.5) is None
+
+
+def test_the_position_and_velocity_corrections_are_the_filter_equations():
+    nav = np.zeros(NAV_SIZE)
+    axis = _Axis(nav, NAV_EAST, 2.0)
+    for dt in (0.02, 0.1, 0.9):  # 0.9 s: k1 dt > 1, the capped gain
+        position, velocity, bias = 3.0, -1.5, 0.01
+        nav[NAV_EAST : NAV_EAST + 3] = (position, velocity, bias)
+        axis.correct_position(10.0, dt)
+        error = 10.0 - position
+        assert (axis.position, axis.velocity, axis.bias) == (
+            position + min(axis.k1 * dt, 1.0) * error,
+            velocity + axis.k2 * dt * error,
+            bias + axis.k3 * dt * error,
+        )
+        before = axis.velocity
+        axis.correct_velocity(2.0, 4.0 * dt)
+        assert axis.velocity == before + min(4.0 * dt, 1.0) * (2.0 - before)
+    assert nav[NAV_NORTH] == nav[NAV_DOWN] == 0.0  # the other axes untouched

@@ -1,6 +1,6 @@
 """The built-in autopilot's control loops: pure steps on (Estimate, targets, dt).
 
-Inner loops (each a PID with its integrator in an explicit, frozen state object):
+Inner loops (each a PID with its integrator in an explicit, immutable state: a named tuple):
 
 - bank [rad] -> aileron, with roll-rate damping;
 - pitch [rad] -> elevator, with pitch-rate damping and the load-factor
@@ -22,10 +22,17 @@ Anti-windup: an integrator does not move in the direction that would push a
 saturated output further, and is clipped to its own limit. Every output is clipped
 to its travel. Frames: Euler angles and body rates are those of ``Estimate`` (FRD,
 NED); the vertical speed is -v_down.
+
+The steps run at the control rate, so the hot ones (``attitude_step``, ``tecs_step``)
+are written flat: the clips and the anti-windup rule inlined (``x = low if x < low
+else x`` is ``max(x, low)`` to the bit, NaN and signed zeros included), the states
+and outputs small named tuples instead of dataclasses to ``replace``. The arithmetic
+is the same expression for expression, so the results are bit for bit those of the
+readable helpers ``_clip`` and ``_integrate`` (tests/test_autopilot_control.py).
 """
 
 import math
-from dataclasses import dataclass, replace
+from typing import NamedTuple
 
 from sitl.autopilot.estimator import Estimate
 from sitl.autopilot.params import AutopilotParams
@@ -36,6 +43,9 @@ from sitl.state import Controls
 MIN_CONTROL_AIRSPEED_MPS = 10.0
 # The load-factor and coordination terms stop growing beyond this bank [rad].
 MAX_COMPENSATED_BANK_RAD = math.radians(60.0)
+_MIN_COMPENSATED_BANK_RAD = -MAX_COMPENSATED_BANK_RAD
+# A named tuple built from a tuple of all its fields, at half the cost of calling the class.
+_new_tuple = tuple.__new__
 
 
 def _clip(value: float, low: float, high: float) -> float:
@@ -51,16 +61,14 @@ def _integrate(
     return _clip(integrator + increment, -limit, limit)
 
 
-@dataclass(frozen=True)
-class AttitudeState:
+class AttitudeState(NamedTuple):
     """Integrators of the inner loops (normalised surface units)."""
 
     roll_integrator: float = 0.0  # aileron
     pitch_integrator: float = 0.0  # elevator, on top of trim_elevator
 
 
-@dataclass(frozen=True)
-class TecsState:
+class TecsState(NamedTuple):
     """The energy controller's memory: integrators and the airspeed-rate filter."""
 
     throttle_integrator: float = 0.0  # throttle, on top of trim_throttle
@@ -69,8 +77,7 @@ class TecsState:
     airspeed_rate_mps2: float = 0.0
 
 
-@dataclass(frozen=True)
-class TecsOutput:
+class TecsOutput(NamedTuple):
     """TECS demands and its diagnostics (SI)."""
 
     pitch_rad: float
@@ -89,6 +96,58 @@ def _bank_for_compensation(estimate: Estimate) -> float:
     return _clip(estimate.roll_rad, -MAX_COMPENSATED_BANK_RAD, MAX_COMPENSATED_BANK_RAD)
 
 
+def _roll_loop(
+    bank_cmd_rad: float, estimate: Estimate, integrator: float, p: AutopilotParams, dt_s: float
+) -> tuple[float, float]:
+    """(aileron, new roll integrator): ``roll_step``'s arithmetic, inlined."""
+    error = bank_cmd_rad - estimate.roll_rad
+    raw = p.roll_kp * error + integrator - p.roll_kd * estimate.rates_body_radps[0]
+    aileron = -1.0 if raw < -1.0 else raw
+    aileron = 1.0 if aileron > 1.0 else aileron
+    increment = p.roll_ki * error * dt_s
+    if not ((raw >= 1.0 and increment > 0.0) or (raw <= -1.0 and increment < 0.0)):
+        limit = p.roll_integrator_max
+        integrator += increment
+        integrator = -limit if -limit > integrator else integrator
+        integrator = limit if limit < integrator else integrator
+    return aileron, integrator
+
+
+def _pitch_loop(
+    pitch_cmd_rad: float,
+    estimate: Estimate,
+    bank_rad: float,
+    integrator: float,
+    p: AutopilotParams,
+    dt_s: float,
+) -> tuple[float, float]:
+    """(elevator, new pitch integrator): ``pitch_step``'s arithmetic with the clipped bank."""
+    error = pitch_cmd_rad - estimate.pitch_rad
+    extra_load = 1.0 / math.cos(bank_rad) - 1.0
+    raw = (
+        p.trim_elevator
+        + p.pitch_kp * error
+        + integrator
+        - p.pitch_kd * estimate.rates_body_radps[1]
+        + p.pitch_turn_ff * extra_load
+    )
+    elevator = -1.0 if raw < -1.0 else raw
+    elevator = 1.0 if elevator > 1.0 else elevator
+    increment = p.pitch_ki * error * dt_s
+    if not ((raw >= 1.0 and increment > 0.0) or (raw <= -1.0 and increment < 0.0)):
+        limit = p.pitch_integrator_max
+        integrator += increment
+        integrator = -limit if -limit > integrator else integrator
+        integrator = limit if limit < integrator else integrator
+    return elevator, integrator
+
+
+def _compensated_bank(roll_rad: float) -> float:
+    """The roll [rad] clipped to the compensated band (``_bank_for_compensation``)."""
+    bank = _MIN_COMPENSATED_BANK_RAD if roll_rad < _MIN_COMPENSATED_BANK_RAD else roll_rad
+    return MAX_COMPENSATED_BANK_RAD if bank > MAX_COMPENSATED_BANK_RAD else bank
+
+
 def roll_step(
     bank_cmd_rad: float,
     estimate: Estimate,
@@ -97,19 +156,8 @@ def roll_step(
     dt_s: float,
 ) -> tuple[float, AttitudeState]:
     """Aileron [-1, 1] holding ``bank_cmd_rad`` (+ right wing down); the new state."""
-    error = bank_cmd_rad - estimate.roll_rad
-    p_radps = estimate.rates_body_radps[0]
-    raw = params.roll_kp * error + state.roll_integrator - params.roll_kd * p_radps
-    aileron = _clip(raw, -1.0, 1.0)
-    integrator = _integrate(
-        state.roll_integrator,
-        params.roll_ki * error * dt_s,
-        raw,
-        -1.0,
-        1.0,
-        params.roll_integrator_max,
-    )
-    return aileron, replace(state, roll_integrator=integrator)
+    aileron, integrator = _roll_loop(bank_cmd_rad, estimate, state[0], params, dt_s)
+    return aileron, AttitudeState(integrator, state[1])
 
 
 def pitch_step(
@@ -120,26 +168,9 @@ def pitch_step(
     dt_s: float,
 ) -> tuple[float, AttitudeState]:
     """Elevator [-1, 1] holding ``pitch_cmd_rad`` (+ nose up); the new state."""
-    error = pitch_cmd_rad - estimate.pitch_rad
-    q_radps = estimate.rates_body_radps[1]
-    extra_load = 1.0 / math.cos(_bank_for_compensation(estimate)) - 1.0
-    raw = (
-        params.trim_elevator
-        + params.pitch_kp * error
-        + state.pitch_integrator
-        - params.pitch_kd * q_radps
-        + params.pitch_turn_ff * extra_load
-    )
-    elevator = _clip(raw, -1.0, 1.0)
-    integrator = _integrate(
-        state.pitch_integrator,
-        params.pitch_ki * error * dt_s,
-        raw,
-        -1.0,
-        1.0,
-        params.pitch_integrator_max,
-    )
-    return elevator, replace(state, pitch_integrator=integrator)
+    bank = _compensated_bank(estimate.roll_rad)
+    elevator, integrator = _pitch_loop(pitch_cmd_rad, estimate, bank, state[1], params, dt_s)
+    return elevator, AttitudeState(state[0], integrator)
 
 
 def coordinated_yaw_rate_radps(estimate: Estimate) -> float:
@@ -150,11 +181,24 @@ def coordinated_yaw_rate_radps(estimate: Estimate) -> float:
     )
 
 
+def _rudder(aileron: float, estimate: Estimate, bank_rad: float, p: AutopilotParams) -> float:
+    """``rudder_step`` with the clipped bank given (the same arithmetic)."""
+    airspeed = estimate.airspeed_mps
+    airspeed = MIN_CONTROL_AIRSPEED_MPS if airspeed < MIN_CONTROL_AIRSPEED_MPS else airspeed
+    coordinated = (
+        STANDARD_GRAVITY_MPS2 * math.tan(bank_rad) * math.cos(estimate.pitch_rad) / airspeed
+    )
+    raw = (
+        -p.yaw_damper_kd * (estimate.rates_body_radps[2] - coordinated)
+        + p.rudder_aileron_ff * aileron
+    )
+    raw = -1.0 if raw < -1.0 else raw
+    return 1.0 if raw > 1.0 else raw
+
+
 def rudder_step(aileron: float, estimate: Estimate, params: AutopilotParams) -> float:
     """Rudder [-1, 1]: yaw damper about the coordinated rate plus adverse-yaw feed-forward."""
-    r_error = estimate.rates_body_radps[2] - coordinated_yaw_rate_radps(estimate)
-    raw = -params.yaw_damper_kd * r_error + params.rudder_aileron_ff * aileron
-    return _clip(raw, -1.0, 1.0)
+    return _rudder(aileron, estimate, _compensated_bank(estimate.roll_rad), params)
 
 
 def bank_for_lateral_accel_rad(
@@ -166,7 +210,9 @@ def bank_for_lateral_accel_rad(
     AP_L1_Control::nav_roll_cd does.
     """
     bank = math.atan(lateral_accel_mps2 * math.cos(estimate.pitch_rad) / STANDARD_GRAVITY_MPS2)
-    return _clip(bank, -params.max_bank_rad, params.max_bank_rad)
+    limit = params.max_bank_rad
+    bank = -limit if -limit > bank else bank
+    return limit if limit < bank else bank
 
 
 def course_to_bank_rad(
@@ -205,94 +251,90 @@ def tecs_step(
     the drag of the turn); pitch from the balance rate: its demand over g V is the
     flight path angle asked for, its error damps, and its integral finds the trim
     angle of attack. Below ``min_airspeed_mps`` the pitch looks after speed only.
+    (Every clip inlined: module docstring.)
     """
+    p = params
     g = STANDARD_GRAVITY_MPS2
+    throttle_integrator, pitch_integrator, v_f, v_rate = state
     airspeed = estimate.airspeed_mps
     # airspeed and its rate: a second-order state-variable filter (no accelerometer here)
-    w = params.tecs_speed_filter_radps
-    v_f = airspeed if state.airspeed_filtered_mps is None else state.airspeed_filtered_mps
-    v_rate = state.airspeed_rate_mps2
+    w = p.tecs_speed_filter_radps
+    if v_f is None:
+        v_f = airspeed
     residual = airspeed - v_f
     v_f += (v_rate + 2.0 * w * residual) * dt_s
     v_rate += w * w * residual * dt_s
-    speed = max(v_f, MIN_CONTROL_AIRSPEED_MPS)
+    speed = MIN_CONTROL_AIRSPEED_MPS if v_f < MIN_CONTROL_AIRSPEED_MPS else v_f
 
     climb_rate = -estimate.velocity_ned_mps[2]
-    climb_dem = _clip(
-        (alt_cmd_m - alt_m) / params.tecs_height_time_constant_s,
-        -params.tecs_max_sink_rate_mps,
-        params.tecs_max_climb_rate_mps,
-    )
-    speed_cmd = _clip(airspeed_cmd_mps, params.min_airspeed_mps, params.max_airspeed_mps)
-    accel_dem = _clip(
-        (speed_cmd - v_f) / params.tecs_speed_time_constant_s,
-        -params.tecs_max_accel_mps2,
-        params.tecs_max_accel_mps2,
-    )
+    climb_dem = (alt_cmd_m - alt_m) / p.tecs_height_time_constant_s
+    low = -p.tecs_max_sink_rate_mps
+    climb_dem = low if low > climb_dem else climb_dem
+    high = p.tecs_max_climb_rate_mps
+    climb_dem = high if high < climb_dem else climb_dem
+    min_airspeed = p.min_airspeed_mps
+    speed_cmd = min_airspeed if min_airspeed > airspeed_cmd_mps else airspeed_cmd_mps
+    high = p.max_airspeed_mps
+    speed_cmd = high if high < speed_cmd else speed_cmd
+    accel_dem = (speed_cmd - v_f) / p.tecs_speed_time_constant_s
+    high = p.tecs_max_accel_mps2
+    low = -high
+    accel_dem = low if low > accel_dem else accel_dem
+    accel_dem = high if high < accel_dem else accel_dem
     spe_rate_dem, ske_rate_dem = g * climb_dem, speed * accel_dem
     spe_rate, ske_rate = g * climb_rate, speed * v_rate
 
     # throttle: total energy rate
     ste_rate_dem = spe_rate_dem + ske_rate_dem
     ste_rate_error = ste_rate_dem - (spe_rate + ske_rate)
-    bank = _bank_for_compensation(estimate)
+    roll = estimate.roll_rad  # (_compensated_bank)
+    bank = _MIN_COMPENSATED_BANK_RAD if roll < _MIN_COMPENSATED_BANK_RAD else roll
+    bank = MAX_COMPENSATED_BANK_RAD if bank > MAX_COMPENSATED_BANK_RAD else bank
     turn = 1.0 / math.cos(bank) ** 2 - 1.0
-    raw_throttle = (
-        params.trim_throttle
-        + params.tecs_throttle_ff * ste_rate_dem
-        + params.tecs_throttle_kp * ste_rate_error
-        + state.throttle_integrator
-        + params.tecs_turn_throttle_ff * turn
-    )
-    underspeed = airspeed < params.min_airspeed_mps
+    low, high = p.throttle_min, p.throttle_max
+    underspeed = airspeed < min_airspeed
     if underspeed:
-        raw_throttle = params.throttle_max
-    throttle = _clip(raw_throttle, params.throttle_min, params.throttle_max)
-    throttle_integrator = _integrate(
-        state.throttle_integrator,
-        params.tecs_throttle_ki * ste_rate_error * dt_s,
-        raw_throttle,
-        params.throttle_min,
-        params.throttle_max,
-        1.0,
-    )
+        raw_throttle = high
+    else:
+        raw_throttle = (
+            p.trim_throttle
+            + p.tecs_throttle_ff * ste_rate_dem
+            + p.tecs_throttle_kp * ste_rate_error
+            + throttle_integrator
+            + p.tecs_turn_throttle_ff * turn
+        )
+    throttle = low if low > raw_throttle else raw_throttle
+    throttle = high if high < throttle else throttle
+    increment = p.tecs_throttle_ki * ste_rate_error * dt_s
+    if not (
+        (raw_throttle >= high and increment > 0.0) or (raw_throttle <= low and increment < 0.0)
+    ):
+        throttle_integrator += increment
+        throttle_integrator = -1.0 if throttle_integrator < -1.0 else throttle_integrator
+        throttle_integrator = 1.0 if throttle_integrator > 1.0 else throttle_integrator
 
     # pitch: energy balance rate (speed weight 2: speed only)
-    weight = 2.0 if underspeed else params.tecs_speed_weight
+    weight = 2.0 if underspeed else p.tecs_speed_weight
     seb_rate_dem = spe_rate_dem * (2.0 - weight) - ske_rate_dem * weight
     seb_rate = spe_rate * (2.0 - weight) - ske_rate * weight
     seb_rate_error = seb_rate_dem - seb_rate
     gain = 1.0 / (g * speed)
-    pitch_integrator = state.pitch_integrator_rad
     if pitch_integrator is None:  # start from the pitch flown, less the feed-forward
         pitch_integrator = estimate.pitch_rad - gain * seb_rate_dem
-    raw_pitch = pitch_integrator + gain * (
-        seb_rate_dem + params.tecs_pitch_damping * seb_rate_error
+    raw_pitch = pitch_integrator + gain * (seb_rate_dem + p.tecs_pitch_damping * seb_rate_error)
+    low, high = p.pitch_min_rad, p.pitch_max_rad
+    pitch = low if low > raw_pitch else raw_pitch
+    pitch = high if high < pitch else pitch
+    increment = p.tecs_pitch_ki * gain * seb_rate_error * dt_s
+    if not ((raw_pitch >= high and increment > 0.0) or (raw_pitch <= low and increment < 0.0)):
+        limit = high - low
+        pitch_integrator += increment
+        pitch_integrator = -limit if -limit > pitch_integrator else pitch_integrator
+        pitch_integrator = limit if limit < pitch_integrator else pitch_integrator
+    out = _new_tuple(
+        TecsOutput, (pitch, throttle, climb_dem, accel_dem, ste_rate_error, seb_rate_error)
     )
-    pitch = _clip(raw_pitch, params.pitch_min_rad, params.pitch_max_rad)
-    pitch_integrator = _integrate(
-        pitch_integrator,
-        params.tecs_pitch_ki * gain * seb_rate_error * dt_s,
-        raw_pitch,
-        params.pitch_min_rad,
-        params.pitch_max_rad,
-        params.pitch_max_rad - params.pitch_min_rad,
-    )
-    out = TecsOutput(
-        pitch_rad=pitch,
-        throttle=throttle,
-        climb_rate_demand_mps=climb_dem,
-        airspeed_rate_demand_mps2=accel_dem,
-        total_energy_rate_error_wpkg=ste_rate_error,
-        balance_rate_error_wpkg=seb_rate_error,
-    )
-    new_state = TecsState(
-        throttle_integrator=throttle_integrator,
-        pitch_integrator_rad=pitch_integrator,
-        airspeed_filtered_mps=v_f,
-        airspeed_rate_mps2=v_rate,
-    )
-    return out, new_state
+    return out, _new_tuple(TecsState, (throttle_integrator, pitch_integrator, v_f, v_rate))
 
 
 def attitude_step(
@@ -304,14 +346,53 @@ def attitude_step(
     params: AutopilotParams,
     dt_s: float,
 ) -> tuple[Controls, AttitudeState]:
-    """All surfaces for a bank and pitch [rad] and a throttle [0, 1]: the inner loops."""
-    aileron, state = roll_step(bank_cmd_rad, estimate, state, params, dt_s)
-    elevator, state = pitch_step(pitch_cmd_rad, estimate, state, params, dt_s)
-    rudder = rudder_step(aileron, estimate, params)
-    controls = Controls(
-        aileron=aileron,
-        elevator=elevator,
-        rudder=rudder,
-        throttle=_clip(throttle, params.throttle_min, params.throttle_max),
+    """All surfaces for a bank and pitch [rad] and a throttle [0, 1]: the inner loops.
+
+    ``roll_step``, ``pitch_step`` and ``rudder_step`` in one flat pass (``_roll_loop``,
+    ``_pitch_loop`` and ``_rudder`` inlined: the same arithmetic, the same bits).
+    """
+    p = params
+    roll_integrator, pitch_integrator = state
+    roll, pitch = estimate.roll_rad, estimate.pitch_rad
+    p_radps, q_radps, r_radps = estimate.rates_body_radps
+    # roll
+    error = bank_cmd_rad - roll
+    raw = p.roll_kp * error + roll_integrator - p.roll_kd * p_radps
+    aileron = -1.0 if raw < -1.0 else raw
+    aileron = 1.0 if aileron > 1.0 else aileron
+    increment = p.roll_ki * error * dt_s
+    if not ((raw >= 1.0 and increment > 0.0) or (raw <= -1.0 and increment < 0.0)):
+        limit = p.roll_integrator_max
+        roll_integrator += increment
+        roll_integrator = -limit if -limit > roll_integrator else roll_integrator
+        roll_integrator = limit if limit < roll_integrator else roll_integrator
+    # pitch, with the load factor of the bank (clipped to the compensated band)
+    bank = _MIN_COMPENSATED_BANK_RAD if roll < _MIN_COMPENSATED_BANK_RAD else roll
+    bank = MAX_COMPENSATED_BANK_RAD if bank > MAX_COMPENSATED_BANK_RAD else bank
+    error = pitch_cmd_rad - pitch
+    raw = (
+        p.trim_elevator
+        + p.pitch_kp * error
+        + pitch_integrator
+        - p.pitch_kd * q_radps
+        + p.pitch_turn_ff * (1.0 / math.cos(bank) - 1.0)
     )
-    return controls, state
+    elevator = -1.0 if raw < -1.0 else raw
+    elevator = 1.0 if elevator > 1.0 else elevator
+    increment = p.pitch_ki * error * dt_s
+    if not ((raw >= 1.0 and increment > 0.0) or (raw <= -1.0 and increment < 0.0)):
+        limit = p.pitch_integrator_max
+        pitch_integrator += increment
+        pitch_integrator = -limit if -limit > pitch_integrator else pitch_integrator
+        pitch_integrator = limit if limit < pitch_integrator else pitch_integrator
+    # rudder: yaw damper about the coordinated rate, adverse-yaw feed-forward
+    airspeed = estimate.airspeed_mps
+    airspeed = MIN_CONTROL_AIRSPEED_MPS if airspeed < MIN_CONTROL_AIRSPEED_MPS else airspeed
+    coordinated = STANDARD_GRAVITY_MPS2 * math.tan(bank) * math.cos(pitch) / airspeed
+    rudder = -p.yaw_damper_kd * (r_radps - coordinated) + p.rudder_aileron_ff * aileron
+    rudder = -1.0 if rudder < -1.0 else rudder
+    rudder = 1.0 if rudder > 1.0 else rudder
+    low, high = p.throttle_min, p.throttle_max
+    throttle = low if low > throttle else throttle
+    controls = Controls(aileron, elevator, rudder, high if high < throttle else throttle)
+    return controls, _new_tuple(AttitudeState, (roll_integrator, pitch_integrator))

@@ -43,16 +43,22 @@ the dead-reckoned position);
 ``gps_ok`` is False until a fix returns. Airspeed: calibrated airspeed from the
 differential pressure, true airspeed with the barometer's pressure and temperature.
 Everything is deterministic: no clocks, no random draws. The attitude step at the IMU
-rate is one compiled kernel (``mahony_step``, sitl.jit); run as plain Python
-(``NUMBA_DISABLE_JIT=1``) it gives the same bits (tests/test_fast_paths.py).
+rate is one compiled kernel (``mahony_step``, sitl.jit, called with the Euler angles of
+the new attitude in one ``_gyro_step``); run as plain Python (``NUMBA_DISABLE_JIT=1``)
+it gives the same bits (tests/test_fast_paths.py). The whole gyro step is that one
+kernel call: ``_gyro_step`` also propagates the three position axes (held in one
+array, ``NAV_*`` slots, which ``_Axis`` views) and appends to the specific-force
+integral (an array of rows, ``_ForceHistory``), with the arithmetic of the Python
+``_Axis.propagate`` expression for expression; a reading goes to its handler by its
+type in one dict look-up.
 """
 
-import bisect
 import math
 from collections import deque
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from datetime import date
-from operator import itemgetter
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -202,14 +208,15 @@ class EstimatorConfig:
             raise ValueError(f"gps_latency_s must be >= 0, got {self.gps_latency_s!r}")
 
 
-@dataclass(frozen=True, slots=True)
-class Estimate:
+class Estimate(NamedTuple):
     """The estimated state at ``time_s`` [s].
 
     quaternion: body FRD -> NED (w, x, y, z); roll, pitch, heading [rad] (the book's
     Euler angles, heading TRUE, in [-pi, pi)); body rates FRD [rad/s]; geodetic
     lat/lon [deg]; altitude MSL [m]; north/east of the home [m]; velocity over the
     ground NED [m/s]; true and calibrated airspeed [m/s]; gps_ok: a 3D fix is in use.
+    Immutable (a named tuple: built every step, three times cheaper than a frozen
+    dataclass); a changed copy is ``estimate._replace(field=value)``.
     """
 
     time_s: float
@@ -327,7 +334,8 @@ MAHONY_GPS_GRAVITY = 4  # a recent GPS-compensated gravity (else the raw specifi
     G_BIAS_MAX_ERROR,
 ) = range(9)
 _ZERO: Vector = (0.0, 0.0, 0.0)
-_time_of = itemgetter(0)  # of a (time, value) pair
+# A named tuple built from a tuple of all its fields, at half the cost of calling the class.
+_new_tuple = tuple.__new__
 
 
 @kernel
@@ -360,20 +368,51 @@ def _rotate_back(dcm: tuple[float, ...], v: Vector) -> Vector:
     )
 
 
+# Slots of the position filter's array: per axis (north, east, down) position [m],
+# velocity [m/s] and acceleration bias [m/s^2], then the latest acceleration, NED [m/s^2].
+NAV_NORTH, NAV_EAST, NAV_DOWN = 0, 3, 6  # each axis: + 0 position, + 1 velocity, + 2 bias
+NAV_ACCEL = 9  # .. 11: north, east, down
+NAV_SIZE = 12
+# Rows the specific-force history starts with (2 s at 250 Hz take ~500); it grows.
+FORCE_HISTORY_ROWS = 1024
+
+
 class _Axis:
-    """Third-order complementary filter of one axis.
+    """Third-order complementary filter of one axis: a view of its three NAV_* slots.
 
     Position [m], velocity [m/s] and acceleration bias [m/s^2], propagated by an
-    acceleration [m/s^2] and corrected by position and velocity fixes.
+    acceleration [m/s^2] (``propagate``; the gyro step's kernel does the same inline)
+    and corrected by position and velocity fixes.
     """
 
-    def __init__(self, time_constant_s: float) -> None:
+    __slots__ = ("_i", "_nav", "k1", "k2", "k3")
+
+    def __init__(self, nav: np.ndarray, index: int, time_constant_s: float) -> None:
+        self._nav = nav
+        self._i = index
         self.k1 = 3.0 / time_constant_s
         self.k2 = 3.0 / time_constant_s**2
         self.k3 = 1.0 / time_constant_s**3
-        self.position = 0.0
-        self.velocity = 0.0
-        self.bias = 0.0
+
+    @property
+    def position(self) -> float:
+        return self._nav.item(self._i)
+
+    @position.setter
+    def position(self, value: float) -> None:
+        self._nav[self._i] = value
+
+    @property
+    def velocity(self) -> float:
+        return self._nav.item(self._i + 1)
+
+    @velocity.setter
+    def velocity(self, value: float) -> None:
+        self._nav[self._i + 1] = value
+
+    @property
+    def bias(self) -> float:
+        return self._nav.item(self._i + 2)
 
     def propagate(self, acceleration: float, dt: float) -> None:
         acceleration += self.bias
@@ -381,14 +420,38 @@ class _Axis:
         self.velocity += acceleration * dt
 
     def correct_position(self, measured: float, dt: float) -> None:
-        error = measured - self.position
-        # gains times dt beyond 1 would overshoot: cap (a long gap since the last fix)
-        self.position += min(self.k1 * dt, 1.0) * error
-        self.velocity += self.k2 * dt * error
-        self.bias += self.k3 * dt * error
+        _correct_position(self._nav, self._i, measured, dt, self.k1, self.k2, self.k3)
 
     def correct_velocity(self, measured: float, gain_dt: float) -> None:
-        self.velocity += min(gain_dt, 1.0) * (measured - self.velocity)
+        _correct_velocity(self._nav, self._i, measured, gain_dt)
+
+
+class _ForceHistory:
+    """(time [s], integral of the NED specific force [m/s]) rows, oldest first.
+
+    ``rows[start:end]`` hold them (columns t, north, east, down); the gyro step's kernel
+    appends and drops rows older than FORCE_HISTORY_S (keeping at least two), moving
+    them to the front when the end is reached; ``grow`` doubles the room.
+    """
+
+    __slots__ = ("rows", "span")
+
+    def __init__(self, rows: int = FORCE_HISTORY_ROWS) -> None:
+        self.rows = np.zeros((rows, 4))
+        self.span = np.zeros(2, dtype=np.int64)  # start, end
+
+    def grow(self) -> None:
+        """Twice the rows, the kept ones moved to the front."""
+        start, end = self.span.tolist()
+        rows = np.zeros((2 * len(self.rows), 4))
+        rows[: end - start] = self.rows[start:end]
+        self.rows = rows
+        self.span[:] = (0, end - start)
+
+    def at(self, time_s: float) -> Vector | None:
+        """The integral [m/s] at the sample nearest ``time_s`` (None: none near enough)."""
+        found, n, e, d = _history_at(self.rows, self.span, time_s)
+        return (n, e, d) if found else None
 
 
 class Estimator:
@@ -412,9 +475,13 @@ class Estimator:
         self._home_alt = 0.0
         self._radii_of: tuple[tuple[float, float], float] | None = None  # (home, alt)
         self._radii = (0.0, 0.0)  # offset_radii_m of it
-        self._north = _Axis(c.horizontal_time_constant_s)
-        self._east = _Axis(c.horizontal_time_constant_s)
-        self._down = _Axis(c.vertical_time_constant_s)  # position = -altitude
+        # roll, pitch, wrapped heading [rad] of the quaternion _euler_q (None: not known)
+        self._euler: Vector = (0.0, 0.0, 0.0)
+        self._euler_q: Quaternion | None = None
+        self._nav = np.zeros(NAV_SIZE)  # the three axes and the acceleration (NAV_*)
+        self._north = _Axis(self._nav, NAV_NORTH, c.horizontal_time_constant_s)
+        self._east = _Axis(self._nav, NAV_EAST, c.horizontal_time_constant_s)
+        self._down = _Axis(self._nav, NAV_DOWN, c.vertical_time_constant_s)  # -altitude
         self._alt_initialised = False
         self._gps_ok = False
         self._last_gps_time: float | None = None
@@ -430,12 +497,11 @@ class Estimator:
         self._cas = 0.0
         self._gravity = STANDARD_GRAVITY_MPS2
         # (time [s], integral of the NED specific force [m/s]) at every IMU step
-        self._force_integral: deque[tuple[float, Vector]] = deque()
+        self._force_history = _ForceHistory()
         # (time the fix was true [s], GPS velocity NED [m/s]) over the window
         self._gps_velocities: deque[tuple[float, Vector]] = deque()
         self._gps_gravity_ned: Vector | None = None
         self._gps_gravity_time = 0.0
-        self._accel_ned: Vector = (0.0, 0.0, 0.0)  # latest acceleration estimate [m/s^2]
         gains = np.empty(9)
         gains[G_KP], gains[G_KI], gains[G_KH] = (
             c.attitude_kp_per_s,
@@ -454,23 +520,37 @@ class Estimator:
 
     def update(self, reading: Reading) -> None:
         """Take one reading (any sensor) stamped ``reading.time_s`` [s]."""
-        self._time = max(self._time, reading.time_s)
-        if isinstance(reading, GyroReading):
-            self._on_gyro(reading)
-        elif isinstance(reading, AccelReading):
-            self._accel = reading.specific_force_body_mps2
-            if not self._aligned and self._mag is not None:
-                self._align()
-        elif isinstance(reading, MagReading):
-            self._mag = reading.field_body_gauss
-            if not self._aligned and self._accel is not None:
-                self._align()
-        elif isinstance(reading, BaroReading):
-            self._on_baro(reading)
-        elif isinstance(reading, AirspeedReading):
-            self._on_airspeed(reading)
-        elif isinstance(reading, GpsReading):
-            self._on_gps(reading)
+        time_s = reading.time_s
+        if time_s > self._time:  # max(self._time, time_s)
+            self._time = time_s
+        handler = _HANDLERS.get(type(reading))
+        if handler is None:
+            handler = _handler_for(type(reading))
+        if handler is not None:
+            handler(self, reading)
+
+    def update_all(self, readings: Iterable[Reading]) -> None:
+        """``update`` each reading in turn (one call for a step's readings)."""
+        handlers = _HANDLERS
+        for reading in readings:
+            time_s = reading.time_s
+            if time_s > self._time:
+                self._time = time_s
+            handler = handlers.get(type(reading))
+            if handler is None:
+                handler = _handler_for(type(reading))
+            if handler is not None:
+                handler(self, reading)
+
+    def _on_accel(self, reading: AccelReading) -> None:
+        self._accel = reading.specific_force_body_mps2
+        if not self._aligned and self._mag is not None:
+            self._align()
+
+    def _on_mag(self, reading: MagReading) -> None:
+        self._mag = reading.field_body_gauss
+        if not self._aligned and self._accel is not None:
+            self._align()
 
     def _align(self) -> None:
         """Coarse alignment: roll and pitch from gravity, heading from the field."""
@@ -486,15 +566,19 @@ class Estimator:
         self._aligned = True
 
     def _on_gyro(self, reading: GyroReading) -> None:
-        """Mahony step and inertial propagation over the time since the last gyro sample."""
-        last, self._gyro_time = self._gyro_time, reading.time_s
+        """Mahony step and inertial propagation over the time since the last gyro sample.
+
+        The propagation (in ``_gyro_step``): the specific force in NED [m/s^2] plus
+        gravity into each axis, its running integral kept for the GPS gravity; then
+        dead reckoning on air velocity without GPS.
+        """
+        time_s = reading.time_s
+        last, self._gyro_time = self._gyro_time, time_s
         gyro = reading.angular_rate_body_radps
-        bias = self._bias
-        self._rates = (gyro[0] - bias[0], gyro[1] - bias[1], gyro[2] - bias[2])
-        if last is None:
-            return
-        dt = reading.time_s - last
-        if not 0.0 < dt <= MAX_IMU_STEP_S:
+        dt = time_s - last if last is not None else 0.0
+        if not 0.0 < dt <= MAX_IMU_STEP_S:  # the first sample, or a restart
+            bias = self._bias
+            self._rates = (gyro[0] - bias[0], gyro[1] - bias[1], gyro[2] - bias[2])
             return
         accel, mag, gravity = self._accel, self._mag, self._gps_gravity_ned
         inputs = 0
@@ -506,13 +590,14 @@ class Estimator:
             inputs |= MAHONY_MAG
         else:
             mag = _ZERO
-        if gravity is not None and self._gyro_time - self._gps_gravity_time <= GPS_ACCEL_MAX_AGE_S:
+        if gravity is not None and time_s - self._gps_gravity_time <= GPS_ACCEL_MAX_AGE_S:
             inputs |= MAHONY_GPS_GRAVITY
         else:
             gravity = _ZERO
-        self._q, self._bias, self._rates, f_ned = mahony_step(
+        history = self._force_history
+        q, self._bias, self._rates, self._euler, room = _gyro_step(
             self._q,
-            bias,
+            self._bias,
             gyro,
             accel,
             mag,
@@ -522,30 +607,38 @@ class Estimator:
             self._declination_rad,
             self._gains,
             dt,
+            time_s,
+            self._nav,
+            history.rows,
+            history.span,
         )
-        if inputs & MAHONY_ACCEL:
-            self._propagate_position(f_ned, dt)
+        self._q = self._euler_q = q
+        if room == 0:
+            history.grow()
+        if (
+            inputs & MAHONY_ACCEL
+            and not self._gps_ok
+            and self.home is not None
+            and self._tas > MIN_DEAD_RECKONING_AIRSPEED_MPS
+        ):
+            self._dead_reckon(q, dt)
 
-    def _record_specific_force(self, time_s: float, f_ned: Vector, dt: float) -> None:
-        """Keep the running integral of the NED specific force [m/s] on the IMU's times."""
-        _, (sn, se, sd) = self._force_integral[-1] if self._force_integral else (0.0, (0.0,) * 3)
-        self._force_integral.append(
-            (time_s, (sn + f_ned[0] * dt, se + f_ned[1] * dt, sd + f_ned[2] * dt))
-        )
-        horizon = time_s - FORCE_HISTORY_S
-        while len(self._force_integral) > 2 and self._force_integral[0][0] < horizon:
-            self._force_integral.popleft()
+    def _dead_reckon(self, q: Quaternion, dt: float) -> None:
+        """Pull the horizontal velocity toward air velocity + wind (no GPS) over dt [s]."""
+        air_n, air_e = self._air_velocity_ne(frames.quaternion_to_dcm(*q))
+        gain = min(dt / self.config.dead_reckoning_time_constant_s, 1.0)
+        self._north.velocity += gain * (air_n + self._wind_ne[0] - self._north.velocity)
+        self._east.velocity += gain * (air_e + self._wind_ne[1] - self._east.velocity)
+
+    @property
+    def _accel_ned(self) -> Vector:
+        """The latest acceleration estimate, NED [m/s^2]."""
+        nav = self._nav
+        return (nav.item(NAV_ACCEL), nav.item(NAV_ACCEL + 1), nav.item(NAV_ACCEL + 2))
 
     def _force_integral_at(self, time_s: float) -> Vector | None:
         """The specific-force integral [m/s] at the IMU sample nearest ``time_s``."""
-        history = self._force_integral
-        if not history or history[0][0] > time_s + MAX_IMU_STEP_S:
-            return None
-        # (bisect on the deque itself: a list of its ~500 times per call cost more)
-        i = min(bisect.bisect_left(history, time_s, key=_time_of), len(history) - 1)
-        if i > 0 and abs(history[i - 1][0] - time_s) < abs(history[i][0] - time_s):
-            i -= 1
-        return history[i][1]
+        return self._force_history.at(time_s)
 
     def _update_gps_gravity(self, fix_time_s: float, velocity: Vector) -> None:
         """Gravity (NED) [m/s^2] over the window: delta GPS velocity minus force integral."""
@@ -567,29 +660,6 @@ class Estimator:
             ((b - a) - (y - x)) / span for a, b, x, y in zip(v0, v1, s0, s1, strict=True)
         )
         self._gps_gravity_time = fix_time_s
-
-    def _propagate_position(self, f_ned: Vector, dt: float) -> None:
-        """Specific force in NED [m/s^2] plus gravity; dead reckoning on air velocity w/o GPS."""
-        fn, fe, fd = f_ned
-        assert self._gyro_time is not None
-        self._record_specific_force(self._gyro_time, (fn, fe, fd), dt)
-        self._north.propagate(fn, dt)
-        self._east.propagate(fe, dt)
-        self._down.propagate(fd + self._gravity, dt)
-        self._accel_ned = (
-            fn + self._north.bias,
-            fe + self._east.bias,
-            fd + self._gravity + self._down.bias,
-        )
-        if (
-            not self._gps_ok
-            and self.home is not None
-            and self._tas > MIN_DEAD_RECKONING_AIRSPEED_MPS
-        ):
-            air_n, air_e = self._air_velocity_ne(frames.quaternion_to_dcm(*self._q))
-            gain = min(dt / self.config.dead_reckoning_time_constant_s, 1.0)
-            self._north.velocity += gain * (air_n + self._wind_ne[0] - self._north.velocity)
-            self._east.velocity += gain * (air_e + self._wind_ne[1] - self._east.velocity)
 
     def _air_velocity_ne(self, dcm: tuple[float, ...]) -> tuple[float, float]:
         """Horizontal air velocity, NED [m/s]: true airspeed along the learnt direction.
@@ -724,39 +794,66 @@ class Estimator:
 
     def estimate(self) -> Estimate:
         """The current estimate (time of the latest reading)."""
-        roll, pitch, heading = frames.quaternion_to_euler(*self._q)
-        north, east = self._north.position, self._east.position
+        q = self._q
+        if self._euler_q is not q:  # (the gyro step gives them with each new attitude)
+            roll, pitch, heading = frames.quaternion_to_euler(*q)
+            self._euler, self._euler_q = (roll, pitch, frames.wrap_pi(heading)), q
+        roll, pitch, heading = self._euler
+        nav = self._nav.tolist()
+        north, east = nav[NAV_NORTH], nav[NAV_EAST]
         home = self.home
         if home is not None:
             # (the radii of the home, kept: the GPS's ned_offset_to_geodetic, to the bit)
-            if self._radii_of != (home, self._home_alt):
+            radii_of = self._radii_of
+            if radii_of is None or radii_of[0] is not home or radii_of[1] != self._home_alt:
                 self._radii_of = (home, self._home_alt)
                 self._radii = offset_radii_m(home[0], self._home_alt)
             lat, lon = offset_by_radii(home[0], home[1], *self._radii, north, east)
         else:
             lat, lon = 0.0, 0.0
-        return Estimate(
-            self._time,
-            self._q,
-            roll,
-            pitch,
-            frames.wrap_pi(heading),
-            self._rates,
-            lat,
-            lon,
-            -self._down.position,
-            north,
-            east,
-            (self._north.velocity, self._east.velocity, self._down.velocity),
-            self._tas,
-            self._cas,
-            self._gps_ok,
+        return _new_tuple(  # Estimate(...) without the named tuple's Python-level __new__
+            Estimate,
+            (
+                self._time,
+                q,
+                roll,
+                pitch,
+                heading,
+                self._rates,
+                lat,
+                lon,
+                -nav[NAV_DOWN],
+                north,
+                east,
+                (nav[NAV_NORTH + 1], nav[NAV_EAST + 1], nav[NAV_DOWN + 1]),
+                self._tas,
+                self._cas,
+                self._gps_ok,
+            ),
         )
 
     @property
     def gyro_bias_radps(self) -> Vector:
         """The estimated gyro bias, body FRD [rad/s]."""
         return self._bias
+
+
+# The reading types and their handlers, in the order the types are tried for a subclass.
+_HANDLERS: dict[type, Callable[[Estimator, Any], None] | None] = {
+    GyroReading: Estimator._on_gyro,
+    AccelReading: Estimator._on_accel,
+    MagReading: Estimator._on_mag,
+    BaroReading: Estimator._on_baro,
+    AirspeedReading: Estimator._on_airspeed,
+    GpsReading: Estimator._on_gps,
+}
+
+
+def _handler_for(kind: type) -> Callable[[Estimator, Any], None] | None:
+    """The handler of a reading type not in _HANDLERS (a subclass; None: ignored), kept."""
+    handler = next((h for base, h in _HANDLERS.items() if issubclass(kind, base)), None)
+    _HANDLERS[kind] = handler
+    return handler
 
 
 # Distance [m] moved before the declination is evaluated again: it changes by ~0.01
@@ -861,3 +958,113 @@ def mahony_step(
     if has_accel:
         f_ned = _rotate(frames.quaternion_to_dcm(q[0], q[1], q[2], q[3]), accel)
     return q, bias, rates, f_ned
+
+
+@kernel
+def _gyro_step(
+    q: Quaternion,
+    bias: Vector,
+    gyro: Vector,
+    accel: Vector,
+    mag: Vector,
+    gps_gravity_ned: Vector,
+    inputs: int,
+    gravity: float,
+    declination_rad: float,
+    gains: np.ndarray,
+    dt: float,
+    time_s: float,
+    nav: np.ndarray,
+    rows: np.ndarray,
+    span: np.ndarray,
+) -> tuple[Quaternion, Vector, Vector, Vector, int]:
+    """The estimator's gyro step at ``time_s`` [s]: one kernel call.
+
+    ``mahony_step``; with an accelerometer sample the specific force rotated into NED
+    [m/s^2] appended to the integral history (``_ForceHistory``: rows, span) and, plus
+    gravity, propagating the three axes of ``nav`` (NAV_* slots, in place; the
+    arithmetic of ``_Axis.propagate``). Returns (q, gyro bias [rad/s], rates [rad/s],
+    (roll, pitch, heading wrapped) [rad] of q, rows still free in the history).
+    """
+    q, bias, rates, f_ned = mahony_step(
+        q, bias, gyro, accel, mag, gps_gravity_ned, inputs, gravity, declination_rad, gains, dt
+    )
+    roll, pitch, heading = frames.quaternion_to_euler(q[0], q[1], q[2], q[3])
+    start, end = span[0], span[1]
+    # (full: the caller grows the rows when none are left, so this is a guard only)
+    if inputs & MAHONY_ACCEL and end - start < rows.shape[0]:
+        fn, fe, fd = f_ned
+        sn = se = sd = 0.0
+        if end > start:
+            sn, se, sd = rows[end - 1, 1], rows[end - 1, 2], rows[end - 1, 3]
+        if end == rows.shape[0]:  # move the kept rows to the front (grow keeps room)
+            kept = end - start
+            for k in range(kept):
+                for j in range(4):
+                    rows[k, j] = rows[start + k, j]
+            start, end = 0, kept
+        rows[end, 0] = time_s
+        rows[end, 1] = sn + fn * dt
+        rows[end, 2] = se + fe * dt
+        rows[end, 3] = sd + fd * dt
+        end += 1
+        horizon = time_s - FORCE_HISTORY_S
+        while end - start > 2 and rows[start, 0] < horizon:
+            start += 1
+        span[0], span[1] = start, end
+        for axis, force in ((NAV_NORTH, fn), (NAV_EAST, fe), (NAV_DOWN, fd + gravity)):
+            acceleration = force + nav[axis + 2]
+            nav[axis] += (nav[axis + 1] + 0.5 * acceleration * dt) * dt
+            nav[axis + 1] += acceleration * dt
+            nav[NAV_ACCEL + axis // 3] = acceleration
+    room = rows.shape[0] - (end - start)
+    return q, bias, rates, (roll, pitch, frames.wrap_pi(heading)), room
+
+
+@kernel
+def _correct_position(
+    nav: np.ndarray, i: int, measured: float, dt: float, k1: float, k2: float, k3: float
+) -> None:
+    """The axis at ``nav[i:i + 3]`` corrected by a position fix [m] dt [s] after the last."""
+    position, velocity, bias = nav[i], nav[i + 1], nav[i + 2]
+    error = measured - position
+    # gains times dt beyond 1 would overshoot: cap (a long gap since the last fix)
+    gain = k1 * dt
+    if gain > 1.0:  # min(k1 dt, 1), written out (Python's min, to the bit)
+        gain = 1.0
+    nav[i] = position + gain * error
+    nav[i + 1] = velocity + k2 * dt * error
+    nav[i + 2] = bias + k3 * dt * error
+
+
+@kernel
+def _correct_velocity(nav: np.ndarray, i: int, measured: float, gain_dt: float) -> None:
+    """The axis at ``nav[i:i + 3]`` pulled toward a velocity fix [m/s] by gain * dt."""
+    velocity = nav[i + 1]
+    if gain_dt > 1.0:  # min(gain_dt, 1)
+        gain_dt = 1.0
+    nav[i + 1] = velocity + gain_dt * (measured - velocity)
+
+
+@kernel
+def _history_at(
+    rows: np.ndarray, span: np.ndarray, time_s: float
+) -> tuple[bool, float, float, float]:
+    """(found, the force integral [m/s] of the row nearest ``time_s``): ``_ForceHistory.at``.
+
+    Not found: no rows, or the oldest later than ``time_s`` by more than an IMU step.
+    """
+    start, end = span[0], span[1]
+    if end == start or rows[start, 0] > time_s + MAX_IMU_STEP_S:
+        return False, 0.0, 0.0, 0.0
+    low, high = start, end  # bisect_left: the first row at or after time_s
+    while low < high:
+        middle = (low + high) // 2
+        if rows[middle, 0] < time_s:
+            low = middle + 1
+        else:
+            high = middle
+    i = end - 1 if end - 1 < low else low
+    if i > start and abs(rows[i - 1, 0] - time_s) < abs(rows[i, 0] - time_s):
+        i -= 1
+    return True, rows[i, 1], rows[i, 2], rows[i, 3]

@@ -25,8 +25,9 @@ wheels are ``gear_height_m`` below the CG. Positions are local north/east [m].
 """
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from enum import Enum
+from typing import NamedTuple
 
 from sitl.autopilot import control, guidance
 from sitl.autopilot.control import AttitudeState, TecsOutput, TecsState
@@ -68,8 +69,7 @@ class LandPhase(Enum):
     STOPPED = "stopped"
 
 
-@dataclass(frozen=True)
-class LandingState:
+class LandingState(NamedTuple):
     """A landing in progress: the line (origin: the land point), phase and memories."""
 
     line: RunwayLine
@@ -85,8 +85,7 @@ class LandingState:
     level_since_s: float | None = None  # in the flare, no sink since then [s]
 
 
-@dataclass(frozen=True)
-class LandingOutput:
+class LandingOutput(NamedTuple):
     """One landing step: controls, demands, and the new states."""
 
     controls: Controls
@@ -151,8 +150,7 @@ def landing_step(
     speed_cmd = approach_airspeed_mps(estimate, p)
     # phase changes (one way)
     if state.phase is LandPhase.APPROACH and height < p.land_flare_height_m:
-        state = replace(
-            state,
+        state = state._replace(
             phase=LandPhase.FLARE,
             flare_start_sink_mps=max(vd, MIN_FLARE_START_SINK_MPS),
             flare_pitch_base_rad=estimate.pitch_rad,
@@ -163,15 +161,15 @@ def landing_step(
         # the weight (the estimate's height may be a metre off after a long flight)
         level = vd < ON_RUNWAY_SINK_MPS and height < ON_RUNWAY_MAX_HEIGHT_M
         since = (state.level_since_s if state.level_since_s is not None else now) if level else None
-        state = replace(state, level_since_s=since)
+        state = state._replace(level_since_s=since)
         on_runway = since is not None and now - since >= ON_RUNWAY_LEVEL_S
         # (the height alone is not trusted: an estimate reading a metre low would end
         # the flare in the air and drop the nose)
         below = height < p.land_touchdown_height_m - ON_RUNWAY_HEIGHT_DOUBT_M
         if on_runway or below:
-            state = replace(state, phase=LandPhase.ROLLOUT, touchdown_s=now)
+            state = state._replace(phase=LandPhase.ROLLOUT, touchdown_s=now)
     if state.phase is LandPhase.ROLLOUT and ground_speed < p.land_stopped_speed_mps:
-        state = replace(state, phase=LandPhase.STOPPED)
+        state = state._replace(phase=LandPhase.STOPPED)
 
     holding_nose = (
         state.phase is LandPhase.ROLLOUT
@@ -230,7 +228,7 @@ def landing_step(
     pitch_cmd = min(max(pitch_cmd, 0.0), p.land_flare_pitch_max_rad)
     if pitch_cmd in (0.0, p.land_flare_pitch_max_rad):
         integrator = state.flare_integrator_rad  # anti-windup
-    state = replace(state, flare_integrator_rad=integrator)
+    state = state._replace(flare_integrator_rad=integrator)
     if holding_nose:
         bank = 0.0
     controls, attitude = control.attitude_step(

@@ -30,6 +30,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from enum import Enum, IntEnum
+from typing import NamedTuple
 
 from sitl.autopilot.guidance import LocalFrame, Vector2
 
@@ -124,9 +125,11 @@ class MissionEvent:
     numbers: dict[str, float] = field(default_factory=dict)
 
 
-@dataclass(frozen=True)
-class NavPosition:
-    """Where the aircraft is: local north/east [m], altitude above home [m], ground course."""
+class NavPosition(NamedTuple):
+    """Where the aircraft is: local north/east [m], altitude above home [m], ground course.
+
+    (A named tuple: the autopilot builds one every step.)
+    """
 
     north_m: float
     east_m: float

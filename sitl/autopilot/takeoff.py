@@ -23,6 +23,7 @@ CG's height above home less ``gear_height_m``.
 import math
 from dataclasses import dataclass, replace
 from enum import Enum
+from typing import NamedTuple
 
 from sitl.autopilot import control, guidance
 from sitl.autopilot.control import AttitudeState
@@ -103,8 +104,7 @@ class TakeoffPhase(Enum):
     DONE = "done"
 
 
-@dataclass(frozen=True)
-class TakeoffState:
+class TakeoffState(NamedTuple):
     """A runway take-off in progress: its line, target altitude [m above home], pitch [rad]."""
 
     line: RunwayLine
@@ -129,11 +129,10 @@ class TakeoffState:
         """The state with this ground-roll height in the runway's mean height."""
         n = self.ground_samples + 1
         mean = self.ground_alt_rel_m + (position.alt_rel_m - self.ground_alt_rel_m) / n
-        return replace(self, ground_alt_rel_m=mean, ground_samples=n)
+        return self._replace(ground_alt_rel_m=mean, ground_samples=n)
 
 
-@dataclass(frozen=True)
-class TakeoffOutput:
+class TakeoffOutput(NamedTuple):
     """One take-off step: controls, the demands behind them, the new states."""
 
     controls: Controls
@@ -203,7 +202,7 @@ def takeoff_step(
     cas = estimate.calibrated_airspeed_mps
     now = estimate.time_s
     if state.phase is TakeoffPhase.ROLL and cas >= p.takeoff_rotate_cas_mps:
-        state = replace(state, phase=TakeoffPhase.CLIMB, rotated_at_s=now)
+        state = state._replace(phase=TakeoffPhase.CLIMB, rotated_at_s=now)
     if state.phase is TakeoffPhase.ROLL:
         state = state.on_the_roll(position)
         aileron, attitude = control.roll_step(0.0, estimate, attitude, p, dt_s)
@@ -245,7 +244,7 @@ def takeoff_step(
         controls = replace(
             controls, rudder=ground_steering_rudder(state.line, position.ne, estimate, p)
         )
-    state = replace(state, pitch_cmd_rad=pitch_cmd)
+    state = state._replace(pitch_cmd_rad=pitch_cmd)
     if position.alt_rel_m >= state.alt_rel_m - TAKEOFF_ALT_TOLERANCE_M:
-        state = replace(state, phase=TakeoffPhase.DONE)
+        state = state._replace(phase=TakeoffPhase.DONE)
     return TakeoffOutput(controls, bank, pitch_cmd, guide, state, attitude)
