@@ -12,10 +12,10 @@ velocities in cm/s, eph/epv in cm, course in cdeg, and no speed accuracy (NaN);
 HIL_STATE_QUATERNION float32 attitude and rates, degE7, mm, cm/s and milli-g.
 
 ``HilFrameReader`` reads the byte stream: the three HIL messages with one struct
-unpack each (4x faster than pymavlink's parser), everything else through pymavlink.
+unpack each (4x faster than pymavlink's parser), everything else through pymavlink;
+the checksum is bridge.hil_codec's ``x25_crc`` (the bridge has one).
 """
 
-import binascii
 import math
 import os
 import struct
@@ -27,6 +27,7 @@ from typing import Any
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink.dialects.v20 import common as mavlink
 
+from bridge.hil_codec import x25_crc
 from bridge.hil_messages import (
     KELVIN_OFFSET,
     PA_PER_HPA,
@@ -206,18 +207,6 @@ MAVLINK1_HEADER_BYTES = 6
 CRC_BYTES = 2
 SIGNATURE_BYTES = 13  # MAVLink 2 signing: link id, 6-byte timestamp, 6-byte signature
 INCOMPAT_SIGNED = 0x01
-CRC_INIT = 0xFFFF
-_BIT_REVERSED = bytes(int(f"{i:08b}"[::-1], 2) for i in range(256))
-
-
-def x25_crc(data: bytes) -> int:
-    """MAVLink's checksum (CRC-16/MCRF4XX, X.25) of ``data``.
-
-    The reflected CRC-CCITT: the bits of every byte reversed, binascii.crc_hqx (the
-    non-reflected CRC, polynomial 0x1021) from 0xFFFF, the 16-bit result reversed.
-    """
-    crc = binascii.crc_hqx(data.translate(_BIT_REVERSED), CRC_INIT)
-    return _BIT_REVERSED[crc & 0xFF] << 8 | _BIT_REVERSED[crc >> 8]
 
 
 class _Layout:

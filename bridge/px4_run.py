@@ -2,10 +2,11 @@
 
 The runner owns the clock policy: it steps the world, sends HIL_SENSOR every step
 (HIL_GPS with each GPS reading, HIL_STATE_QUATERNION at the interval PX4 asked
-for), free-runs until PX4's first HIL_ACTUATOR_CONTROLS and then, while PX4 is
-armed, waits for the answer to each HIL_SENSOR for at most ``lockstep_timeout_s``
-(Gazebo's lesson: a short wait, never a long one). Pacing: ``speed`` times real
-time, or as fast as possible (``math.inf``).
+for), free-runs (at most at real time) until PX4's first HIL_ACTUATOR_CONTROLS
+and then, while PX4 is armed, waits for the answer to each HIL_SENSOR for at most
+``lockstep_timeout_s`` (Gazebo's lesson: a short wait, never a long one; see
+``Lockstep`` for what a timeout leaves behind). Pacing: ``speed`` times real time,
+or as fast as possible (``math.inf``).
 """
 
 import argparse
@@ -16,13 +17,19 @@ import time
 from dataclasses import dataclass, replace
 from typing import IO, TYPE_CHECKING
 
-from bridge.hil_messages import SensorLatch, hil_gps, hil_sensor, hil_state_quaternion
+from bridge.hil_messages import (
+    SensorLatch,
+    hil_gps_values,
+    hil_sensor_values,
+    hil_state_quaternion_values,
+    time_usec,
+)
 from bridge.px4_link import BASE_PORT, DEFAULT_BAUD, Px4DisconnectedError, Px4Link
-from sitl.actuators import NonFiniteControlsError, controls_from_channels
+from sitl.actuators import ChannelMixer, NonFiniteControlsError
 from sitl.aircraft import AircraftProfile, load_aircraft
 from sitl.environment import Environment
 from sitl.openloop import SimulateRequest, initial_condition
-from sitl.sensors import GpsReading, SensorSuiteConfig
+from sitl.sensors import SensorSuiteConfig
 from sitl.simulation import SITL_DT_S, CrashError, NonFiniteStateError, SimulationConfig
 from sitl.state import Controls
 from sitl.world import World, WorldConfig
@@ -39,6 +46,10 @@ AIR_START_HEIGHT_M = 300.0  # above the field
 AIR_START_SPEED_MPS = 44.0
 LOCKSTEP_TIMEOUT_S = 0.010
 MAX_PACING_LAG_S = 0.25  # behind the wall clock by more: re-anchor instead of catching up
+# Until PX4's first answer the simulator runs at most at real time (as Gazebo does): at
+# --speed max a PX4 (or client) that takes seconds to start would come up to a backlog
+# of thousands of HIL_SENSORs and lockstep would start with a timeout.
+FREE_RUN_SPEED = 1.0
 EXIT_DEPARTED = 1
 
 
@@ -173,61 +184,71 @@ def _loop(
     With a recorder, each step's controls, the truth at its rate and the world's
     events go to the tlog; the controls flown are then float32-rounded (as PX4 sent
     them and as the tlog carries them) so that the recording replays exactly.
+    The per-step path builds no message dicts and formats nothing; the wait for
+    PX4 and what a timeout leaves behind are ``Lockstep``'s.
     """
     if recorder is not None:
         controls = controls.float32()
     latch = SensorLatch()
+    simulation = world.simulation
     dt_s = world.config.simulation.dt_s
-    actuator_map = request.aircraft.actuators
+    end_s = math.inf if request.duration_s is None else request.duration_s - 0.5 * dt_s
+    mixer = ChannelMixer(request.aircraft.actuators)
+    stats = link.stats
+    lockstep = Lockstep(request.lockstep_timeout_s)
+    paced = math.isfinite(request.speed)
+    anchored = False
     applied = 0  # HIL_ACTUATOR_CONTROLS already turned into controls
-    unanswered = 0  # HIL_SENSORs PX4 will not answer any more (given up after a timeout)
     next_state_s = 0.0
     wall_start = time.monotonic()
     sim_start = world.time_s
     steps = 0
     try:
-        while request.duration_s is None or world.time_s < request.duration_s - 0.5 * dt_s:
+        while simulation.time_s < end_s:
             readings = world.step(controls)
             steps += 1
             if recorder is not None:
                 recorder.record_world(world, controls)
             latch.update(readings)
-            now_s = world.time_s
-            answers_before = link.stats.actuator_controls
-            link.send_hil_sensor(hil_sensor(now_s, latch))
-            for reading in readings:
-                if isinstance(reading, GpsReading):
-                    link.send_hil_gps(hil_gps(now_s, reading))
+            now_s = simulation.time_s
+            answers_before = stats.actuator_controls
+            link.send_hil_sensor(hil_sensor_values(now_s, latch))
+            for gps in latch.gps:
+                link.send_hil_gps(hil_gps_values(now_s, gps))
             if link.state_interval_us is not None and now_s >= next_state_s - 1e-9:
-                link.send_hil_state_quaternion(hil_state_quaternion(world.simulation.truth()))
+                link.send_hil_state_quaternion(hil_state_quaternion_values(simulation.truth()))
                 # keep the phase (5000 us on 4000 us steps averages 200 Hz)
                 next_state_s = max(next_state_s + link.state_interval_us * 1e-6, now_s)
             link.flush()
-            if math.isfinite(request.speed):
-                due = wall_start + (now_s - sim_start) / request.speed
+            free_run = answers_before == 0 and not paced  # (before PX4's first answer)
+            if free_run:
+                speed = FREE_RUN_SPEED
+                if not anchored:  # the wall clock from where free-running starts
+                    anchored, wall_start, sim_start = True, time.monotonic(), now_s
+            else:
+                speed = request.speed
+            if speed != math.inf:
+                due = wall_start + (now_s - sim_start) / speed
                 if time.monotonic() - due > MAX_PACING_LAG_S:  # after a stall: no burst
                     wall_start, sim_start = time.monotonic(), now_s
                     due = wall_start
                 while (remaining := due - time.monotonic()) > 0.0:
                     link.poll(remaining)
-            if answers_before > 0 and link.armed:  # lockstep
-                # wait for the answer to THIS sensor: that also drains the sensors sent
-                # while free-running; after a timeout, stop waiting for the missed ones
-                answering = link.stats.hil_sensor_sent - unanswered
-                if not link.wait_for_actuators(answering - 1, request.lockstep_timeout_s):
-                    link.stats.lockstep_timeouts += 1
-                    unanswered = link.stats.hil_sensor_sent - link.stats.actuator_controls
+                    if free_run and stats.actuator_controls:  # PX4 is there: no more wait
+                        break
+            if answers_before > 0 and link.armed:
+                lockstep.wait(link, time_usec(now_s))
             else:
                 link.poll(0.0)
-            if link.stats.actuator_controls > applied:
-                applied = link.stats.actuator_controls
+            if stats.actuator_controls > applied:
+                applied = stats.actuator_controls
                 try:
-                    controls = controls_from_channels(actuator_map, link.channels)
+                    controls = mixer(link.channels)
                     if recorder is not None:
                         controls = controls.float32()
                 except NonFiniteControlsError as error:
-                    link.stats.rejected_controls += 1
-                    if link.stats.rejected_controls == 1:
+                    stats.rejected_controls += 1
+                    if stats.rejected_controls == 1:
                         _say(out, f"sitl: t = {now_s:.3f} s: {error}; previous controls held")
     except Px4DisconnectedError as why:
         _say(out, f"sitl: PX4 disconnected at t = {world.time_s:.3f} s ({why}); run ended")
@@ -240,6 +261,65 @@ def _loop(
     _say(out, f"sitl: duration reached at t = {world.time_s:.3f} s")
     _report(world, controls, steps, out)
     return 0
+
+
+class Lockstep:
+    """The wait for PX4's answer to each HIL_SENSOR, and what a timeout leaves behind.
+
+    A wait lasts at most ``timeout_s`` [s], then the step goes on (Gazebo's short
+    wait, never a long one). Which HIL_ACTUATOR_CONTROLS answers which sensor:
+
+    - PX4 SITL stamps its answer with its clock, which is the time_usec of the last
+      HIL_SENSOR it took (simulator_mavlink sets its clock from it): once an answer
+      is seen to carry the time_usec of the sensor it was waited for, each wait is
+      for an answer stamped at least this sensor's time. A late answer then never
+      stands in for a newer one and a missing one costs its own timeout only.
+    - Otherwise (a peer that stamps its own clock, as a HITL board, or nothing),
+      answers are counted: ``sent - backlog`` in all, ``backlog`` being the answers
+      given up on. A timeout gives up every answer outstanding; those may be late
+      (PX4 was slow: given up for good they would leave it that many steps behind
+      for the rest of the run) or never come (PX4 took two sensors in one cycle and
+      answered once). So after a timeout each step waits for one answer more than
+      the last (the backlog shrinks by one a step) until it is 0; a wait that
+      shrank it and timed out means the answers were not coming: shrinking pauses
+      for 1, 2, 4, ... steps after each such timeout (a lost answer costs a few
+      timeouts in a whole run, not one a step; a late one is caught up on).
+    """
+
+    def __init__(self, timeout_s: float) -> None:
+        """Wait at most ``timeout_s`` [s] for an answer."""
+        self.timeout_s = timeout_s
+        self.stamped = False  # PX4's answers carry the time_usec of the sensor they answer
+        self.backlog = 0  # answers given up on (counting)
+        self._pause = 0  # steps before the backlog shrinks again
+        self._pause_after_miss = 1  # the next pause (doubles after each missed catch-up)
+
+    def wait(self, link: Px4Link, time_usec: int) -> bool:
+        """Wait for the answer to the last HIL_SENSOR sent (at ``time_usec``); False: timeout."""
+        stats = link.stats
+        if self.stamped:
+            if link.wait_for_answer_time(time_usec, self.timeout_s):
+                return True
+            stats.lockstep_timeouts += 1
+            return False
+        shrinking = self.backlog > 0 and self._pause == 0
+        if shrinking:
+            self.backlog -= 1
+        elif self._pause > 0:
+            self._pause -= 1
+        wanted = stats.hil_sensor_sent - self.backlog  # answers in all
+        if link.wait_for_actuators(wanted - 1, self.timeout_s):
+            if self.backlog == 0:
+                self._pause_after_miss = 1
+                # the answer to this very sensor: PX4's clock is ours
+                self.stamped = link.answer_time_usec == time_usec
+            return True
+        stats.lockstep_timeouts += 1
+        self.backlog = stats.hil_sensor_sent - stats.actuator_controls
+        if shrinking:  # the answers given up on were not coming: pause, longer each time
+            self._pause = self._pause_after_miss
+            self._pause_after_miss *= 2
+        return False
 
 
 def _report(world: World, controls: Controls, steps: int, out: IO[str]) -> None:

@@ -26,6 +26,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from enum import StrEnum
+from operator import itemgetter
 from typing import Any, ClassVar, Self
 
 import numpy as np
@@ -168,6 +169,8 @@ def controls_from_channels(
     Ailerons: the mean of the mapped left and right channels, each with its sign.
     Every control is clipped to its range. A NaN or infinite value on a mapped
     channel raises NonFiniteControlsError (the caller keeps its previous controls).
+    ``ChannelMixer(actuator_map)`` gives the same Controls, faster, for a map used
+    every step.
     """
     values: dict[ActuatorFunction, float] = {}
     for channel in actuator_map.channels:
@@ -189,6 +192,78 @@ def controls_from_channels(
         throttle=_clip(values.get(f.THROTTLE, 0.0), 0.0),
         brake=_clip(brake, 0.0),
     )
+
+
+_NONE = -1  # a control no channel drives
+
+
+class ChannelMixer:
+    """``controls_from_channels`` of one map, with the map's work done once.
+
+    The mapped channels' indices and signed gains are read from the map when the
+    mixer is built; a call picks the mapped values with one ``itemgetter``, checks
+    them all finite with one sum and computes each control with its gain and clip:
+    the same Controls, bit for bit, as ``controls_from_channels`` (which it falls
+    back on for anything but a tuple of all the mapped channels, and to name a
+    non-finite channel).
+    """
+
+    def __init__(self, actuator_map: ActuatorMap) -> None:
+        """Precompute the channel index and signed gain of each control of ``actuator_map``."""
+        self.actuator_map = actuator_map
+        f = ActuatorFunction
+        mapped = [c for c in actuator_map.channels if c.function != f.UNUSED]
+        self._needed = 1 + max((c.index for c in mapped), default=-1)
+        indices = tuple(c.index for c in mapped)
+        getter = itemgetter(*indices) if indices else (lambda channels: ())
+        self._pick = getter if len(indices) != 1 else (lambda channels: (channels[indices[0]],))
+        position = {c.function: k for k, c in enumerate(mapped)}
+        gain = {c.function: float(c.gain) for c in mapped}
+
+        def slot(function: ActuatorFunction) -> tuple[int, float]:
+            return position.get(function, _NONE), gain.get(function, 0.0)
+
+        self._ailerons = tuple(slot(k) for k in (f.AILERON_LEFT, f.AILERON_RIGHT) if k in position)
+        (self._elevator, self._elevator_gain) = slot(f.ELEVATOR)
+        (self._rudder, self._rudder_gain) = slot(f.RUDDER)
+        (self._throttle, self._throttle_gain) = slot(f.THROTTLE)
+
+    def __call__(self, channels: Sequence[float], brake: float = 0.0) -> Controls:
+        """The Controls of ``channels`` (16 outputs); NonFiniteControlsError as the function."""
+        if type(channels) is not tuple or len(channels) < self._needed:
+            return controls_from_channels(self.actuator_map, channels, brake)
+        got = self._pick(channels)
+        if not math.isfinite(sum(got)):  # a NaN or infinity somewhere (or an overflow)
+            return controls_from_channels(self.actuator_map, channels, brake)
+        ailerons = self._ailerons
+        if len(ailerons) == 2:
+            (left, left_gain), (right, right_gain) = ailerons
+            # (sum() of a list starts from int 0: 0 + x keeps the sign of a zero as here)
+            aileron = (0 + got[left] * left_gain + got[right] * right_gain) / 2
+        elif ailerons:
+            ((one, one_gain),) = ailerons
+            aileron = (0 + got[one] * one_gain) / 1
+        else:
+            aileron = 0.0
+        k = self._elevator
+        elevator = got[k] * self._elevator_gain if k != _NONE else 0.0
+        k = self._rudder
+        rudder = got[k] * self._rudder_gain if k != _NONE else 0.0
+        k = self._throttle
+        throttle = got[k] * self._throttle_gain if k != _NONE else 0.0
+        # _clip inline, the same comparisons as min(1.0, max(low, value)) (signs of zero too)
+        aileron = aileron if aileron > -1.0 else -1.0
+        elevator = elevator if elevator > -1.0 else -1.0
+        rudder = rudder if rudder > -1.0 else -1.0
+        throttle = throttle if throttle > 0.0 else 0.0
+        brake = brake if brake > 0.0 else 0.0
+        return Controls(
+            aileron if aileron < 1.0 else 1.0,
+            elevator if elevator < 1.0 else 1.0,
+            rudder if rudder < 1.0 else 1.0,
+            throttle if throttle < 1.0 else 1.0,
+            brake if brake < 1.0 else 1.0,
+        )
 
 
 def channels_from_controls(actuator_map: ActuatorMap, controls: Controls) -> list[float]:

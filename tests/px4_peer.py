@@ -4,8 +4,13 @@ Connects as a TCP client (as PX4's simulator_mavlink does), sends one HEARTBEAT
 (autopilot 12), asks for HIL_STATE_QUATERNION every 5000 us with COMMAND_LONG
 SET_MESSAGE_INTERVAL, and answers every HIL_SENSOR with HIL_ACTUATOR_CONTROLS
 (all zero while disarmed; flags bit 0 lockstep; mode bit 128 while armed).
+``hold(k)`` can make it slow: the answer to sensor k (0-based) only after that many
+seconds (noting whether the simulator sent anything meanwhile), or never (inf).
+Answers carry the time_usec of the sensor they answer, as PX4 SITL's do
+(``stamped=False``: time_usec 0, a peer whose answers tell nothing of the sensor).
 """
 
+import math
 import os
 import select
 import socket
@@ -31,6 +36,8 @@ class PeerLog:
     answers_sent: int = 0
     # (sensors received) - (answers sent) at the receipt of each HIL_SENSOR
     lag_at_sensor: list[int] = field(default_factory=list)
+    # sensor k held -> whether the simulator sent more while its answer was held
+    sent_during_hold: dict[int, bool] = field(default_factory=dict)
 
 
 class PtyStream:
@@ -73,6 +80,8 @@ class Px4Peer:
         armed: bool = False,
         outputs: Callable[[int], list[float]] | None = None,
         stream: "PtyStream | None" = None,
+        hold: Callable[[int], float | None] | None = None,
+        stamped: bool = True,
     ) -> None:
         if stream is not None:
             self.sock = stream
@@ -85,6 +94,8 @@ class Px4Peer:
         self.outputs = outputs or (lambda k: [0.0] * 16)
         self.log = PeerLog()
         self.closed_by_sim = False
+        self.hold = hold or (lambda k: None)
+        self.stamped = stamped
 
     def start(self) -> None:
         self.mav.heartbeat_send(
@@ -98,7 +109,7 @@ class Px4Peer:
     def answer(self, time_usec: int) -> None:
         controls = self.outputs(self.log.answers_sent) if self.armed else [0.0] * 16
         mode = mavlink.MAV_MODE_FLAG_SAFETY_ARMED if self.armed else 0
-        self.mav.hil_actuator_controls_send(time_usec, controls, mode, 1)
+        self.mav.hil_actuator_controls_send(time_usec if self.stamped else 0, controls, mode, 1)
         self.log.answers_sent += 1
 
     def run(self, sensors: int, timeout_s: float = 60.0) -> PeerLog:
@@ -127,15 +138,31 @@ class Px4Peer:
             return False
         return True
 
+    def _held(self, k: int, hold_s: float, more_read: bool) -> None:
+        """Hold the answer to sensor k for hold_s [s]; note what the simulator sent meanwhile."""
+        fd = self.sock.fd if isinstance(self.sock, PtyStream) else self.sock.fileno()
+        start = time.monotonic()
+        ready, _, _ = select.select([fd], [], [], hold_s)
+        self.log.sent_during_hold[k] = more_read or bool(ready)
+        time.sleep(max(0.0, hold_s - (time.monotonic() - start)))
+
     def _handle(self, data: bytes) -> None:
-        for msg in self.mav.parse_buffer(data) or []:
+        messages = self.mav.parse_buffer(data) or []
+        for i, msg in enumerate(messages):
             kind = msg.get_type()
             if kind == "HIL_SENSOR":
                 log = self.log
+                k = len(log.sensor_time_usec)
                 log.sensor_time_usec.append(msg.time_usec)
                 log.sensor_fields.append(msg.fields_updated)
                 log.sensors.append(msg)
                 log.lag_at_sensor.append(len(log.sensor_time_usec) - log.answers_sent)
+                hold_s = self.hold(k)
+                if hold_s is not None:
+                    if math.isinf(hold_s):
+                        continue  # never answered
+                    more = any(m.get_type() == "HIL_SENSOR" for m in messages[i + 1 :])
+                    self._held(k, hold_s, more)
                 self.answer(msg.time_usec)
             elif kind == "HIL_GPS":
                 self.log.gps.append(msg)

@@ -339,7 +339,7 @@ def test_the_reader_keeps_a_frame_cut_in_two_until_it_is_whole(flight):
 def test_x25_crc_is_pymavlinks():
     from pymavlink.generator.mavcrc import x25crc
 
-    from bridge.hil_decode import x25_crc
+    from bridge.hil_codec import x25_crc  # (the one checksum of the bridge)
 
     for data in (b"", b"\x00", b"123456789", bytes(range(256)) * 3):
         assert x25_crc(data) == x25crc(data).crc

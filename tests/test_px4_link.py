@@ -262,6 +262,58 @@ def test_nan_controls_are_rejected_and_reported(sim_factory):
     assert last_controls(output)["elevator"] == 0.25
 
 
+HOLD_TIMEOUT_S = 0.4  # --lockstep-timeout of the backlog tests
+BRIEF_HOLD_S = 0.1  # an answer this late is still waited for (0.3 s to spare)
+LATE_S = 0.96  # 2.4 timeouts: PX4 stalled for two steps (0.16 s either side of the edges)
+HELD, CHECKED = 60, 160  # the sensor (0-based) held long, the one held briefly later
+
+
+def _held_run(sim_factory, hold, stamped=True, timeout_s=HOLD_TIMEOUT_S):
+    sim = sim_factory("--speed", "max", "--duration", "1", "--lockstep-timeout", str(timeout_s))
+    peer = Px4Peer(sim.port, armed=True, hold=hold, stamped=stamped)
+    peer.start()
+    log = peer.run(sensors=10_000)
+    peer.close()
+    status, output = sim.finish()
+    assert status == 0, output
+    assert len(log.sensor_time_usec) == 250
+    return log, stats(output)
+
+
+@pytest.mark.parametrize("stamped", [True, False], ids=["stamped", "counted"])
+def test_a_late_answer_leaves_no_lag_after_a_lockstep_timeout(sim_factory, stamped):
+    # sensor 60's answer comes 2.4 timeouts late: the simulator goes on one step a
+    # timeout meanwhile (2), then catches up; by sensor 160 it must be back in step:
+    # waiting for the held answer to 160 instead of running on the answer to 159 or
+    # 158 (steps behind for the rest of the run). Stamped answers (PX4's) say which
+    # sensor they answer; others are counted and the backlog shrinks by one a step.
+    log, counters = _held_run(sim_factory, {HELD: LATE_S, CHECKED: BRIEF_HOLD_S}.get, stamped)
+    assert log.sent_during_hold[HELD]  # it gave up waiting and went on
+    assert counters["lockstep_timeouts"] == 2
+    assert not log.sent_during_hold[CHECKED]  # in step again
+    assert counters["hil_sensor_sent"] == counters["actuator_controls"] == 250
+
+
+def test_a_missing_stamped_answer_costs_its_own_timeout(sim_factory):
+    # sensor 60 is never answered (PX4 answers two sensors at once at times)
+    log, counters = _held_run(sim_factory, {HELD: math.inf, CHECKED: BRIEF_HOLD_S}.get)
+    assert counters["lockstep_timeouts"] == 1
+    assert not log.sent_during_hold[CHECKED]
+    assert counters["actuator_controls"] == counters["hil_sensor_sent"] - 1 == 249
+
+
+def test_a_missing_counted_answer_costs_a_few_timeouts_not_one_a_step(sim_factory):
+    # counted, a missing answer cannot be told from a late one: the waits that try to
+    # catch up on it time out, then shrinking pauses 1, 2, 4, ... steps: timeouts at
+    # sensors 61, 62, 64, 67, 72, 81, 98, 131, 196 (1-based) of 250
+    timeout_s = 0.2
+    hold = {HELD: math.inf, CHECKED: 0.3 * timeout_s}.get
+    log, counters = _held_run(sim_factory, hold, stamped=False, timeout_s=timeout_s)
+    assert counters["lockstep_timeouts"] == 9
+    assert not log.sent_during_hold[CHECKED]  # in step between the tries
+    assert counters["actuator_controls"] == counters["hil_sensor_sent"] - 1 == 249
+
+
 def test_hitl_over_a_serial_pty():
     master, slave = os.openpty()
     device = os.ttyname(slave)
@@ -445,3 +497,29 @@ def test_simulate_does_not_import_pymavlink():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip().splitlines()[-1] == "False"
+
+
+def test_a_signing_link_sends_its_hil_messages_through_pymavlink():
+    from pymavlink.dialects.v20 import common as mavlink
+
+    from bridge.hil_messages import hil_sensor_values
+    from bridge.px4_link import Px4Link
+
+    key = bytes(range(32))
+    link = Px4Link("127.0.0.1", 0)
+    try:
+        link.mav.signing.secret_key = key
+        link.mav.signing.sign_outgoing = True
+        latch = SensorLatch()
+        latch.update([AccelReading(0.004, (0.0, 0.0, -9.81))])
+        link.send_hil_sensor(hil_sensor_values(0.004, latch))
+        (frame,) = link._sink.frames
+    finally:
+        link.close()
+    assert frame[2] & mavlink.MAVLINK_IFLAG_SIGNED
+    reader = mavlink.MAVLink(None, 9, 9)
+    reader.signing.secret_key = key
+    (message,) = reader.parse_buffer(frame)
+    assert message.get_type() == "HIL_SENSOR"
+    assert (message.time_usec, message.fields_updated) == (4000, HilSensorFields.ACCEL)
+    assert message.zacc == pytest.approx(-9.81)
