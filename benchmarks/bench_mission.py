@@ -4,7 +4,11 @@ Flies the default mission (missions/book-scenario.plan: an air start 1000 m abov
 Albuquerque, the 20 km pentagon, RTL and loiter) with
 ``sitl.autopilot.flight.fly_mission`` for --seconds of simulated time, twice: on the
 sensors and the estimator (the target: 300x real time, a 10-minute mission in under
-2 s), and on ground truth (no sensors read, no estimator). In the same run, rounds
+2 s), and on ground truth (the sensors sampled but not read, no estimator). The
+physics runs at 250 Hz; the autopilot at its loop rate (SCHED_LOOP_RATE, 50 Hz), its
+navigation at 10 Hz, and between two updates the world flies the held controls in
+one batch of five physics steps, the sensors sampled at the batch's end (the IMU
+integrating over it): sitl.autopilot.flight. In the same run, rounds
 interleaved (the machines are shared and noisy: only ratios measured together mean
 anything), the JSBSim reference loop of benchmarks/bench_physics.py (c172p
 ``fdm.run()`` at its 120 Hz, physics only) over the same simulated time. Then

@@ -14,11 +14,13 @@ One HIL step is a HIL_SENSOR and what the simulator sends with it (HIL_GPS with 
 same time_usec, then HIL_STATE_QUATERNION). ``HilAutopilot.step`` is the in-process
 recipe (sitl.autopilot.flight.FlightLoop.step) on decoded messages: the readings the
 HIL_SENSOR's fields_updated bits and the HIL_GPS carry -> Estimator (or, with
-``use_truth``, the HIL_STATE_QUATERNION as the estimate) -> Autopilot.update -> the
-channels. A step is answered when its HIL_STATE_QUATERNION arrives, when the next
-HIL_SENSOR arrives, or when every byte received has been parsed and nothing more is
-waiting (a simulator that sends no state): in lockstep the simulator sends a step in
-one write and waits for the answer, so nothing of the step comes later.
+``use_truth``, the HIL_STATE_QUATERNION as the estimate) -> Autopilot.update at its
+loop rate (``loop_rate_hz``, 50 Hz; the controls held between updates, every step
+answered) -> the channels. A step is answered when its HIL_STATE_QUATERNION
+arrives, when the next HIL_SENSOR arrives, or when every byte received has been
+parsed and nothing more is waiting (a simulator that sends no state): in lockstep
+the simulator sends a step in one write and waits for the answer, so nothing of the
+step comes later.
 
 Until the estimator has a fix and ``settle_s`` of simulated time have passed the
 autopilot holds its start controls (FlightLoop's rule). The simulator, for its part,
@@ -59,48 +61,15 @@ from bridge.hil_decode import (
     hil_state,
     sensor_readings,
 )
-from sitl import frames
 from sitl.actuators import N_CHANNELS, channels_from_controls
 from sitl.aircraft import AircraftProfile
 from sitl.autopilot.autopilot import Autopilot, Mode
 from sitl.autopilot.estimator import Estimate, Estimator
 from sitl.autopilot.flight import (
-    C_ACTIVE,
-    C_AILERON,
-    C_ALT,
-    C_ALT_CMD,
-    C_ALT_EST,
-    C_ATT_ERR,
-    C_BANK_CMD,
-    C_CIRCLE,
-    C_EAST,
-    C_EAST_EST,
-    C_ELEVATOR,
-    C_GPS_OK,
-    C_HEADING,
-    C_HEADING_ERR,
-    C_LEG,
-    C_MODE,
-    C_NORTH,
-    C_NORTH_EST,
-    C_NU,
-    C_PITCH,
-    C_PITCH_CMD,
-    C_POS_ERR,
-    C_ROLL,
-    C_RUDDER,
-    C_SEQ,
-    C_T,
-    C_TAS,
-    C_TAS_CMD,
-    C_TAS_EST,
-    C_THROTTLE,
-    C_XTRACK,
-    C_XTRACK_TRUE,
     DEFAULT_SETTLE_S,
     LOG_COLUMNS,
     FlightSummary,
-    _cross_track,  # the truth's cross-track, as FlightLoop logs it
+    log_row,
     summarize,
 )
 from sitl.autopilot.guidance import LocalFrame
@@ -130,6 +99,8 @@ DEFAULT_CONNECT_TIMEOUT_S = 60.0
 DEFAULT_IDLE_TIMEOUT_S = 60.0  # no byte from the simulator for this long [s]: give up
 RECV_BYTES = 65536
 RECORD_EVERY = 10  # one log row per 10 steps, as FlightLoop (25 Hz at 250 Hz)
+# An autopilot update is due this early [s] (HIL times are whole microseconds).
+UPDATE_TIME_TOLERANCE_S = 1e-9
 US_PER_S = 1e6
 EXIT_OK = 0
 EXIT_FAILED = 1
@@ -245,7 +216,8 @@ class HilAutopilot:
         self.time_s = 0.0
         self.last_state: HilState | None = None
         self.estimate: Estimate | None = None
-        self._last_usec = 0
+        self._next_update_s = -math.inf  # the autopilot's next update [s, HIL time]
+        self._last_update_s: float | None = None
         self._rows: list[list[float]] = []
 
     def _autopilot(self, home: LocalFrame) -> Autopilot:
@@ -259,19 +231,43 @@ class HilAutopilot:
         return self.autopilot is None or self.autopilot.armed
 
     def step(self, hil: HilStep) -> tuple[list[float], bool]:
-        """Estimate, decide; the 16 output channels and the armed flag for this step."""
+        """Estimate, decide when due; the 16 output channels and the armed flag for this step.
+
+        The estimator takes every reading; the autopilot updates at its loop rate
+        (``params.loop_rate_hz``) on the HIL clock, the controls held in between, as
+        in-process (sitl.autopilot.flight).
+        """
         self.steps += 1
         self.time_s = hil.time_usec / US_PER_S
-        dt_s = (hil.time_usec - self._last_usec) / US_PER_S
-        self._last_usec = hil.time_usec
         if hil.state is not None:
             self.last_state = hil.state
         estimate = self._estimate(hil)
-        if self.active and estimate is not None:
+        if (
+            self.active
+            and estimate is not None
+            and self.time_s + UPDATE_TIME_TOLERANCE_S >= self._next_update_s
+        ):
             assert self.autopilot is not None
+            rate = self.params.loop_rate_hz
+            last, self._last_update_s = self._last_update_s, self.time_s
+            dt_s = 1.0 / rate if last is None else self.time_s - last
             self.controls = self.autopilot.update(estimate, dt_s)
+            self._next_update_s = (
+                math.floor((self.time_s + UPDATE_TIME_TOLERANCE_S) * rate) + 1.0
+            ) / rate
         if self.steps % self.config.record_every == 0:
-            self._rows.append(self._row(hil.state, estimate))
+            status = self.autopilot.status if self.active and self.autopilot else None
+            self._rows.append(
+                log_row(
+                    self.time_s,
+                    self.active,
+                    status,
+                    self.controls,
+                    self.home,
+                    hil.state,
+                    estimate,
+                )
+            )
         if not self.armed:
             return [0.0] * N_CHANNELS, False  # PX4: all zero while disarmed
         return channels_from_controls(self.config.aircraft.actuators, self.controls), True
@@ -306,59 +302,6 @@ class HilAutopilot:
             self.home = LocalFrame(lat_deg, lon_deg, alt_msl_m)
         if self.autopilot is None:
             self.autopilot = self._autopilot(self.home)
-
-    def _row(self, state: HilState | None, estimate: Estimate | None) -> list[float]:
-        """One log row in sitl.autopilot.flight's C_* columns (truth from the state).
-
-        The angle of attack is not in the HIL messages: NaN.
-        """
-        nan = math.nan
-        row = [nan] * LOG_COLUMNS
-        row[C_T] = self.time_s
-        row[C_ACTIVE] = float(self.active)
-        home = self.home
-        north = east = nan
-        if state is not None and home is not None:
-            north, east = home.to_ne(state.lat_deg, state.lon_deg)
-            roll, pitch, heading = frames.quaternion_to_euler(*state.quaternion)
-            row[C_ALT] = state.alt_msl_m - home.alt_msl_m
-            row[C_TAS] = state.true_airspeed_mps
-            row[C_NORTH], row[C_EAST] = north, east
-            row[C_ROLL], row[C_PITCH], row[C_HEADING] = roll, pitch, heading
-            if estimate is not None:
-                dot = abs(
-                    sum(a * b for a, b in zip(estimate.quaternion, state.quaternion, strict=True))
-                )
-                row[C_ATT_ERR] = 2.0 * math.acos(min(1.0, dot))
-                row[C_HEADING_ERR] = frames.wrap_pi(estimate.heading_rad - heading)
-        if estimate is not None and home is not None:
-            north_est, east_est = home.to_ne(estimate.lat_deg, estimate.lon_deg)
-            row[C_ALT_EST] = estimate.alt_msl_m - home.alt_msl_m
-            row[C_TAS_EST] = estimate.airspeed_mps
-            row[C_NORTH_EST], row[C_EAST_EST] = north_est, east_est
-            if state is not None:
-                row[C_POS_ERR] = math.dist(
-                    (north_est, east_est, estimate.alt_msl_m), (north, east, state.alt_msl_m)
-                )
-            row[C_GPS_OK] = float(estimate.gps_ok)
-        status = self.autopilot.status if self.active and self.autopilot is not None else None
-        if status is not None:
-            row[C_MODE] = float(int(status.mode))
-            target = status.target
-            seq = -2.0 if target is None else (-1.0 if target.seq is None else float(target.seq))
-            row[C_SEQ] = seq
-            row[C_ALT_CMD], row[C_TAS_CMD] = status.alt_cmd_rel_m, status.airspeed_cmd_mps
-            row[C_BANK_CMD], row[C_PITCH_CMD] = status.bank_cmd_rad, status.pitch_cmd_rad
-            if status.guidance is not None and target is not None:
-                g = status.guidance
-                row[C_XTRACK], row[C_NU] = g.cross_track_m, g.nu_rad
-                row[C_CIRCLE] = float(g.phase == "circle")
-                if state is not None:
-                    row[C_XTRACK_TRUE], row[C_LEG] = _cross_track(target.kind, target, north, east)
-        c = self.controls
-        row[C_AILERON], row[C_ELEVATOR] = c.aileron, c.elevator
-        row[C_RUDDER], row[C_THROTTLE] = c.rudder, c.throttle
-        return row
 
     def log(self) -> np.ndarray:
         """The log so far (numpy array, C_* columns of sitl.autopilot.flight)."""

@@ -4,8 +4,13 @@ The runner builds the start (``build_start``), a ``FlightLoop`` and the services
 (the MAVLink vehicle for ground stations and SDKs, the tlog recorder, MQTT), then
 repeats until the flight ends:
 
-    loop.step() -> every service's after_step(loop) -> completion check
+    loop.step_update() -> every service's after_step(loop) -> completion check
     -> progress line -> pacing (--speed: 1 real time, N times, max)
+
+``step_update`` flies to the autopilot's next update (its loop rate, 50 Hz: five
+physics steps at 250 Hz) in one batch; with a recorder (which writes the controls of
+every physics step) the runner steps one physics step at a time (``loop.step``):
+the flight is the same either way, bit for bit (sitl.autopilot.flight.FlightLoop).
 
 With a mission it ends when the mission is over (bridge.fly_summary's end states),
 at --duration, at a crash, or at Ctrl-C / SIGTERM; without one it serves ground
@@ -68,7 +73,8 @@ NO_LINK = "none"  # --gcs none / --sdk none: not that default
 MAVLINK_COMPID = 1  # MAV_COMP_ID_AUTOPILOT1
 # With a mission and no --duration: give up after this much simulated time [s].
 DEFAULT_MISSION_DURATION_S = 3600.0
-# Check the end states and draw the progress every this many steps (0.1 s at 250 Hz).
+# Check the end states and draw the progress every this many physics steps (0.1 s at
+# 250 Hz).
 CHECK_EVERY_STEPS = 25
 # Pacing: sleep only when ahead of the wall clock by more than this [s]; when behind
 # by more than MAX_PACING_LAG_S re-anchor the clock instead of running to catch up.
@@ -302,6 +308,16 @@ def close_all(services: Sequence[Service]) -> None:
         raise failure
 
 
+def records_every_step(services: Sequence[Service]) -> bool:
+    """True when a service must see every physics step: the tlog recorder.
+
+    (bridge.recorder writes the controls of every step it is shown; it is imported
+    only when a recording is asked for, so without it in sys.modules there is none.)
+    """
+    recorder = sys.modules.get("bridge.recorder")
+    return recorder is not None and any(isinstance(s, recorder.TlogRecorder) for s in services)
+
+
 def run(
     request: BuiltinRequest,
     make_services: ServiceFactory | None = None,
@@ -329,16 +345,23 @@ def run(
     stop = stop if stop is not None else StopFlag()
     pacer = Pacer(request.speed)
     progress = FlightProgress(console, live=request.progress)
+    per_step = records_every_step(services)
+    next_check = CHECK_EVERY_STEPS
     wall0, cpu0 = time.perf_counter(), time.process_time()
     try:
         with stop_on_signals(stop), progress:
             pacer.start(loop.time_s)
             while loop.steps < n_steps and not stop:
-                if not loop.step():
+                if per_step:
+                    going = loop.step()
+                else:  # (to the next update, check or end: each is met exactly)
+                    going = loop.step_update(int(min(n_steps, next_check) - loop.steps))
+                if not going:
                     break
                 for service in services:
                     service.after_step(loop)
-                if loop.steps % CHECK_EVERY_STEPS == 0:
+                if loop.steps >= next_check:
+                    next_check += CHECK_EVERY_STEPS
                     if watch is not None and watch.check(loop):
                         break
                     progress.update(loop)

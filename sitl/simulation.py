@@ -12,11 +12,12 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
-from sitl import dynamics, ground, integrators, navigator
+from sitl import dynamics, frames, ground, integrators, navigator
 from sitl.aircraft import AircraftProfile, ModelOptions
 from sitl.environment import Environment
 from sitl.jit import kernel
 from sitl.layout import (
+    E_EARTH,
     E_WIND_D,
     E_WIND_E,
     E_WIND_N,
@@ -26,16 +27,23 @@ from sitl.layout import (
     U_ELEVATOR,
     U_RUDDER,
     U_THROTTLE,
+    X_ALT,
     X_LAT,
     X_LON,
+    X_P,
+    X_Q,
     X_Q0,
     X_Q1,
     X_Q2,
     X_Q3,
+    X_R,
+    X_U,
+    X_V,
+    X_W,
 )
 from sitl.outputs import flight_outputs
 from sitl.state import Controls, State
-from sitl.truth import Truth
+from sitl.truth import N_SUMS, S_KZ, S_U0, S_V0, S_W0, Truth
 
 BOOK_DT_S = 0.1  # the book's loop period (MODEL.md)
 SITL_DT_S = 0.004  # 250 Hz, the IMU rate PX4 expects (PROTOCOL.md, IMU_INTEG_RATE)
@@ -145,6 +153,79 @@ def checked_advance(
             return y, x, clipped, k + 1, STEP_CONTACT
         x = y
     return x, x, clipped, n, STEP_OK
+
+
+@kernel
+def _motion_terms(x: np.ndarray, e: np.ndarray) -> tuple[float, float, float, float, float, float]:
+    """(P, Q, R) and the kinematic terms of (U', V', W') at state x: U' = f + these.
+
+    The rigid body (sitl.rigid_body): U' = V R - W Q + g_x + f_x and likewise, g in
+    body axes (the third DCM row times the navigator's gravity).
+    """
+    q0, q1, q2, q3 = x[X_Q0], x[X_Q1], x[X_Q2], x[X_Q3]
+    g = navigator.gravity_mps2(int(e[E_EARTH]), x[X_LAT], x[X_ALT])
+    _, _, _, _, _, _, c31, c32, c33 = frames.quaternion_to_dcm(q0, q1, q2, q3)
+    u, v, w, p, q, r = x[X_U], x[X_V], x[X_W], x[X_P], x[X_Q], x[X_R]
+    return p, q, r, v * r - w * q + c31 * g, w * p - u * r + c32 * g, u * q - v * p + c33 * g
+
+
+@kernel
+def integrating_advance(
+    method: int,
+    x: np.ndarray,
+    u: np.ndarray,
+    a: np.ndarray,
+    e: np.ndarray,
+    dt: float,
+    n: int,
+    sums: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, int, int]:
+    """``checked_advance`` that also adds each accepted step to ``sums`` (S_*, in place).
+
+    Per step from x_k to x_k+1: the trapezoid (t(x_k) + t(x_k+1)) / 2 of the body
+    rates and of the kinematic terms (``_motion_terms``); with the change of the body
+    velocity these give an interval's mean specific force (MotionInterval). The
+    states are those of ``checked_advance`` bit for bit.
+    """
+    for i in range(N_CONTROLS):
+        if not math.isfinite(u[i]):
+            return x, x, u, 0, STEP_BAD_CONTROLS
+    clipped = clip_controls(u)
+    before = _motion_terms(x, e)
+    for k in range(n):
+        y = advance(method, x, clipped, a, e, dt)
+        for i in range(y.shape[0]):
+            if not math.isfinite(y[i]):
+                return x, x, clipped, k, STEP_DEPARTED
+        after = _motion_terms(y, e)
+        for i in range(S_KZ + 1):
+            sums[i] += 0.5 * (before[i] + after[i])
+        before = after
+        code, _, _, _ = ground.contact_check(x, y, a, e)
+        if code != ground.CONTACT_NONE:
+            return y, x, clipped, k + 1, STEP_CONTACT
+        x = y
+    return x, x, clipped, n, STEP_OK
+
+
+class MotionInterval:
+    """What an integrating IMU sees over an interval of physics steps.
+
+    A real IMU integrates its samples into a delta angle and a delta velocity over
+    each output interval; divided by the interval these are the mean body rate and
+    the mean specific force. Here: the mean rate is the trapezoidal mean of the
+    step-end rates, and the mean specific force is the exact change of the body
+    velocity over the interval less the trapezoidal mean of the kinematic terms
+    (rotation and gravity, U' = f + those): no extra evaluation of the loads
+    (sitl.truth.interval_truth_fields; the sums' slots S_* are sitl.truth's).
+    """
+
+    def __init__(self, x: np.ndarray, steps: int) -> None:
+        """An empty interval starting at state x after ``steps`` physics steps."""
+        self.start_steps = steps
+        self.steps = 0
+        self.sums = np.zeros(N_SUMS)
+        self.sums[S_U0], self.sums[S_V0], self.sums[S_W0] = x[X_U], x[X_V], x[X_W]
 
 
 @dataclass(frozen=True)
@@ -257,22 +338,46 @@ class Simulation:
         """Derived outputs of the current state (layout sitl.outputs O_*)."""
         return flight_outputs(self._x, self._e)
 
-    def step(self, controls: Controls, n: int = 1) -> None:
+    def start_interval(self) -> MotionInterval:
+        """An empty MotionInterval from now (fill it with ``step(..., interval=)``)."""
+        return MotionInterval(self._x, self.steps)
+
+    def interval_truth(self, interval: MotionInterval) -> Truth:
+        """The truth now, its IMU quantities the means over ``interval`` (>= 1 step)."""
+        return Truth.of_interval(
+            self.time_s, self._x, self._e, interval.sums, interval.steps, self.config.dt_s
+        )
+
+    def step(self, controls: Controls, n: int = 1, interval: MotionInterval | None = None) -> None:
         """Advance ``n`` steps holding ``controls``.
 
         Raises InvalidControlsError for non-finite controls (nothing is integrated),
         NonFiniteStateError if the state departs (the last finite state stays) and
         CrashError at a crash (then and at every later call). Touchdowns and
-        liftoffs are recorded in ``contact_events`` with their times.
+        liftoffs are recorded in ``contact_events`` with their times. ``interval``:
+        each step taken is also added to it (MotionInterval; the same states).
         """
         if self.crash is not None:
             raise self.crash
         u_in = controls.to_array()
         remaining = n
         while remaining > 0:
-            y, y_before, u, taken, outcome = checked_advance(
-                self._method, self._x, u_in, self._a, self._e, self.config.dt_s, remaining
-            )
+            if interval is None:
+                y, y_before, u, taken, outcome = checked_advance(
+                    self._method, self._x, u_in, self._a, self._e, self.config.dt_s, remaining
+                )
+            else:
+                y, y_before, u, taken, outcome = integrating_advance(
+                    self._method,
+                    self._x,
+                    u_in,
+                    self._a,
+                    self._e,
+                    self.config.dt_s,
+                    remaining,
+                    interval.sums,
+                )
+                interval.steps += taken
             if outcome == STEP_BAD_CONTROLS:
                 values = {f.name: getattr(controls, f.name) for f in fields(controls)}
                 bad = ", ".join(f"{k}={v}" for k, v in values.items() if not math.isfinite(v))

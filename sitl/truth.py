@@ -68,6 +68,15 @@ def _measurable(
 ]:
     """(specific force FRD, velocity NED, pressure, temperature, density, TAS, impact pressure)."""
     force = dynamics.specific_force_mps2(x, u, a, e)
+    velocity, pressure, temperature, density, airspeed, impact = _air_data(x, e)
+    return force, velocity, pressure, temperature, density, airspeed, impact
+
+
+@kernel
+def _air_data(
+    x: np.ndarray, e: np.ndarray
+) -> tuple[tuple[float, float, float], float, float, float, float, float]:
+    """(velocity NED, pressure, temperature, density, TAS, impact pressure) of state x."""
     c11, c12, c13, c21, c22, c23, c31, c32, c33 = frames.quaternion_to_dcm(
         x[X_Q0], x[X_Q1], x[X_Q2], x[X_Q3]
     )
@@ -80,7 +89,7 @@ def _measurable(
         (vn - e[E_WIND_N]) ** 2 + (ve - e[E_WIND_E]) ** 2 + (vd - e[E_WIND_D]) ** 2
     )
     impact = atmosphere.impact_pressure_pa(airspeed, temperature, pressure)
-    return force, (vn, ve, vd), pressure, temperature, density, airspeed, impact
+    return (vn, ve, vd), pressure, temperature, density, airspeed, impact
 
 
 @kernel
@@ -107,6 +116,67 @@ def truth_fields(
     return (
         force,
         (x[X_P], x[X_Q], x[X_R]),
+        (x[X_Q0], x[X_Q1], x[X_Q2], x[X_Q3]),
+        x[X_LAT],
+        x[X_LON],
+        x[X_ALT],
+        velocity,
+        pressure,
+        temperature,
+        density,
+        airspeed,
+        impact,
+        (e[E_WIND_N], e[E_WIND_E], e[E_WIND_D]),
+        e[E_GROUND_ALT],
+    )
+
+
+# Slots of an interval's sums (sitl.simulation.MotionInterval): trapezoidal sums over
+# its steps of the body rates [rad/s] and of the kinematic part of the body
+# acceleration (U' - f: the rotation terms and gravity [m/s^2]), and the body
+# velocity at its start [m/s].
+S_P, S_Q, S_R = 0, 1, 2
+S_KX, S_KY, S_KZ = 3, 4, 5
+S_U0, S_V0, S_W0 = 6, 7, 8
+N_SUMS = 9
+
+
+@kernel
+def interval_truth_fields(
+    x: np.ndarray, e: np.ndarray, sums: np.ndarray, n: int, dt: float
+) -> tuple[
+    tuple[float, float, float],
+    tuple[float, float, float],
+    tuple[float, float, float, float],
+    float,
+    float,
+    float,
+    tuple[float, float, float],
+    float,
+    float,
+    float,
+    float,
+    float,
+    tuple[float, float, float],
+    float,
+]:
+    """``truth_fields`` of state x with the IMU's quantities of an interval of n steps.
+
+    The mean body rate is the trapezoidal mean (the S_P.. sums over n); the mean
+    specific force the exact change of the body velocity over n * dt [s] less the
+    mean of the kinematic terms: U' = f + (V R - W Q + g_x) and likewise
+    (sitl.rigid_body), so no evaluation of the loads.
+    """
+    velocity, pressure, temperature, density, airspeed, impact = _air_data(x, e)
+    span = n * dt
+    force = (
+        (x[X_U] - sums[S_U0]) / span - sums[S_KX] / n,
+        (x[X_V] - sums[S_V0]) / span - sums[S_KY] / n,
+        (x[X_W] - sums[S_W0]) / span - sums[S_KZ] / n,
+    )
+    return (
+        force,
+        (sums[S_P] / n, sums[S_Q] / n, sums[S_R] / n),
         (x[X_Q0], x[X_Q1], x[X_Q2], x[X_Q3]),
         x[X_LAT],
         x[X_LON],
@@ -149,6 +219,36 @@ class Truth:
         """The truth of state x under controls u, aircraft a, environment e."""
         # one compiled call gives every field (a call costs more than its arithmetic)
         f, w, q, lat, lon, alt, v, p, temp, rho, tas, qc, wind, ground = truth_fields(x, u, a, e)
+        return cls(
+            time_s,
+            f,
+            w,
+            q,
+            math.degrees(lat),
+            math.degrees(lon),
+            alt,
+            v,
+            p,
+            temp,
+            rho,
+            tas,
+            qc,
+            wind,
+            None if ground <= NO_GROUND_ALT_M else ground,
+        )
+
+    @classmethod
+    def of_interval(
+        cls, time_s: float, x: np.ndarray, e: np.ndarray, sums: np.ndarray, n: int, dt_s: float
+    ) -> "Truth":
+        """The truth of state x with the IMU's quantities the means over an interval.
+
+        ``sums`` (S_* slots) and ``n`` steps of ``dt_s`` [s]: a MotionInterval's
+        (sitl.simulation); the rest is of state x in environment e, as ``of``.
+        """
+        f, w, q, lat, lon, alt, v, p, temp, rho, tas, qc, wind, ground = interval_truth_fields(
+            x, e, sums, n, dt_s
+        )
         return cls(
             time_s,
             f,

@@ -5,6 +5,11 @@
     faults due now -> wind now (steady + gusts + turbulence) -> physics step
     -> ground contact events -> faults due at the new time -> sensor readings then
 
+``World.advance(controls, n)`` is the same recipe for a batch of n steps with the
+controls held (the built-in autopilot's loop, sitl.autopilot.flight): one compiled
+call for the batch (split at faults; one per step in turbulence or gusts), the
+sensors sampled once at its end, the IMU reading the interval's means.
+
 Everything is on simulated time; pacing against the wall clock is the runner's.
 A seed fixes every random draw: the same seed gives the same flight, bit for bit.
 """
@@ -19,8 +24,9 @@ from sitl.environment import Environment
 from sitl.faults import FaultSchedule, ScheduledFault
 from sitl.outputs import O_AIRSPEED
 from sitl.sensors import Fault, FaultKind, Reading, SensorSuite, SensorSuiteConfig
-from sitl.simulation import Simulation, SimulationConfig
+from sitl.simulation import MotionInterval, Simulation, SimulationConfig
 from sitl.state import Controls, State
+from sitl.truth import Truth
 from sitl.wind import SteadyWind, WindConfig, WindModel
 
 # Below this horizontal air speed [m/s] the track is undefined: use the heading.
@@ -78,6 +84,10 @@ class World:
         self._next_fault_s = self._first_pending_s()
         self.events: list[Event] = []
         self._contacts_seen = 0
+        self._interval: MotionInterval | None = None  # the IMU's interval of ``advance``
+        # the truth the sensors read at the last sampling ``advance`` (its IMU quantities
+        # the interval's means); None again once a fault or a wind change acted
+        self.sampled_truth: Truth | None = None
         # Without turbulence and gusts the wind changes only when a fault changes it
         # (World._apply): then it is set once, not every step.
         self._wind_is_steady = config.turbulence is None and not self.wind.config.gusts
@@ -130,6 +140,7 @@ class World:
     def _apply(self, fault: ScheduledFault) -> None:
         """Carry out one fault and record it as an event."""
         self._wind_set = False  # (a new environment or steady wind: set the wind again)
+        self.sampled_truth = None
         env = self.simulation.environment
         if fault.name in ("engine", "engine-restore"):
             failed = fault.name == "engine"
@@ -190,6 +201,64 @@ class World:
         if self.sensors is None:
             return []
         return self.sensors.sample(simulation.truth())
+
+    def advance(self, controls: Controls, n: int, sample: bool = True) -> list[Reading]:
+        """``n`` physics steps holding ``controls``, in as few compiled calls as it can.
+
+        The recipe of ``step`` for a batch: faults due act at the step they are due
+        (the batch is split there, and between steps wind changes take effect as in
+        ``step``); a steady wind (no turbulence, no gusts) is set once, while
+        turbulence and gusts are updated every step (one compiled call per step);
+        ground contacts are recorded with their step's time and a crash or a
+        non-finite state raises as in ``step`` (the state of its step kept).
+
+        ``sample``: the sensor readings due at the new time are returned (else none,
+        and nothing is sampled): the IMU's stand for the whole interval since the
+        last sampling ``advance`` (or since the last ``step``), as an integrating
+        IMU's output does: mean body rate and mean specific force (delta angle and
+        delta velocity over the interval, sitl.simulation.MotionInterval); the
+        other sensors read the truth at the new time and give a reading when one is
+        due (at most one per sampling: a sensor faster than the sampling is
+        decimated). ``step`` is unchanged by this and reads the sensors every step.
+        """
+        if n < 1:
+            raise ValueError(f"advance needs n >= 1 steps, got {n}")
+        simulation = self.simulation
+        dt = simulation.config.dt_s
+        interval = self._interval
+        if interval is None or interval.start_steps + interval.steps != simulation.steps:
+            interval = self._interval = simulation.start_interval()
+        remaining = n
+        while remaining > 0:
+            if simulation.time_s + FAULT_TIME_TOLERANCE_S >= self._next_fault_s:
+                self._apply_due()
+            self._update_wind()
+            chunk = remaining if self._wind_is_steady else 1
+            if self._next_fault_s < math.inf:
+                # stop at the step whose end reaches the next fault (``step``'s check)
+                due = self._fault_step(dt)
+                chunk = min(chunk, max(1, due - simulation.steps))
+            try:
+                simulation.step(controls, chunk, interval)
+            finally:
+                if len(simulation.contact_events) != self._contacts_seen:
+                    self._collect_contacts()
+            remaining -= chunk
+            if simulation.time_s + FAULT_TIME_TOLERANCE_S >= self._next_fault_s:
+                self._apply_due()
+        if not sample or self.sensors is None:
+            return []
+        truth = self.sampled_truth = simulation.interval_truth(interval)
+        self._interval = None
+        return self.sensors.sample(truth)
+
+    def _fault_step(self, dt: float) -> int:
+        """The first step count whose time reaches the next fault (``step``'s test)."""
+        limit = self._next_fault_s - FAULT_TIME_TOLERANCE_S
+        due = math.ceil(limit / dt)
+        while due > 0 and (due - 1) * dt >= limit:  # (the rounding of the division)
+            due -= 1
+        return due
 
     def _apply_due(self) -> None:
         """Carry out the scheduled faults due now."""

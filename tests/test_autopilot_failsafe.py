@@ -110,7 +110,8 @@ def test_heartbeat_loss_returns_to_launch_after_the_timeout():
     assert len(events) == 1 and "heartbeat lost" in events[0].message and "RTL" in events[0].message
     reaction_s = events[0].time_s - LAST_HEARTBEAT_S
     print(f"\nGCS failsafe {reaction_s:.3f} s after the last heartbeat: {events[0].message}")
-    assert GCS_TIMEOUT_S < reaction_s <= GCS_TIMEOUT_S + 2.0 * loop.dt_s  # measured 5.004 s
+    # the checks run with the navigation, at nav_rate_hz: measured 5.100 s
+    assert GCS_TIMEOUT_S < reaction_s <= GCS_TIMEOUT_S + 1.0 / params.nav_rate_hz + loop.dt_s
     assert loop.autopilot.mode is Mode.RTL
     assert "AUTO -> RTL (failsafe)" in mode_changes(loop)[-1].message
 
@@ -211,7 +212,8 @@ def test_leaving_the_geofence_returns_to_launch():
     assert len(events) == 1 and "geofence breached" in events[0].message
     distance = events[0].numbers["distance_m"]
     print(f"\nfence: {events[0].time_s:.2f} s {events[0].message}")
-    assert FENCE_M < distance < FENCE_M + 50.0 * 2.0 * loop.dt_s  # at the step of the breach
+    # at the first navigation after the breach (nav_rate_hz), at 50 m/s: measured 800.4 m
+    assert FENCE_M < distance < FENCE_M + 50.0 * (1.0 / params.nav_rate_hz + loop.dt_s)
     assert loop.autopilot.mode is Mode.RTL
     log = loop.log()
     after = log[log[:, C_T] > events[0].time_s]

@@ -135,8 +135,10 @@ def test_the_autopilot_returns_to_launch_at_the_mission_end_and_changes_modes():
     lat, lon = HOME.to_geodetic(0.0, 0.0)
     here = estimate(lat_deg=lat, lon_deg=lon, alt_msl_m=HOME.alt_msl_m + 300.0)
     pilot = Autopilot(C172_PARAMS, [wp(30.0, 0.0)], HOME)  # reached at once
-    pilot.update(here, 0.004)  # starts the waypoint
-    controls = pilot.update(here, 0.004)  # reaches it: the mission is complete
+    pilot.update(here, 0.02)  # starts the waypoint
+    # reaches it at the next navigation (nav_rate_hz): the mission is complete
+    later = estimate(lat_deg=lat, lon_deg=lon, alt_msl_m=HOME.alt_msl_m + 300.0, time_s=0.1)
+    controls = pilot.update(later, 0.02)
     assert pilot.mode is Mode.RTL
     assert [e.kind for e in pilot.events] == ["mode", "started", "reached", "complete", "mode"]
     assert "AUTO -> RTL (mission complete)" in pilot.events[-1].message

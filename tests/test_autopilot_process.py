@@ -6,7 +6,9 @@ simulator, a lockstep TCP server) and ``sitl autopilot --connect tcp:127.0.0.1:P
 of three 2 km legs 300 m above KAEG (a mission file), 150 s of simulated time
 (37,500 lockstep steps), seed 3. The same circuit is flown in-process by
 sitl.autopilot.flight.fly_mission with the same world (bridge.px4_run.build_world: the
-same aircraft, start, sensors and seed), meanwhile.
+same aircraft, start, sensors and seed), meanwhile, reading the sensors at every step
+as the HIL link carries them (``sample_every_step``); both autopilots update at their
+loop rate (50 Hz) with the estimator taking every reading.
 
 What differs between the two, and by how much (seed 3, measured on this circuit):
 
@@ -26,16 +28,25 @@ What differs between the two, and by how much (seed 3, measured on this circuit)
   and ``initial_controls`` in-process) for the first 3 s (``--settle 3``): any
   free-run shorter than 750 steps then flies the very same controls.
 
-Measured (five runs): the two flights stay within 0.04 m of each other for the
-120 s of the three legs; the waypoint events come 0, 0 and 0 or 4 ms (one step)
-later in the separate process; when the RTL turn after the last one starts a step
-later the aircraft are 1.10 m apart (0.78 m along, 0.77 m across) 12 s into it, at
-the end (0.65 m when it does not); 0.013-0.027 m vertically at most. Cross-track RMS
-1.1477-1.1482 against 1.1419 m, altitude-error RMS 1.8709-1.8710 against 1.8714 m.
+Measured (five runs, before the autopilot ran at its 50 Hz loop rate): the two flights
+stay within 0.04 m of each other for the 120 s of the three legs; the waypoint events
+come 0, 0 and 0 or 4 ms (one step) later in the separate process; when the RTL turn
+after the last one starts a step later the aircraft are 1.10 m apart (0.78 m along,
+0.77 m across) 12 s into it, at the end (0.65 m when it does not); 0.013-0.027 m
+vertically at most. At the 50 Hz loop rate with 10 Hz navigation (one run): the
+waypoint events at the same times, at most 0.15 m apart horizontally and 0.02 m
+vertically, cross-track RMS 1.2139 against 1.2129 m, altitude-error RMS 1.8822
+against 1.8825 m.
 Two separate-process runs differ from each other by 1e-11 in the first log row and
 1e-5 (the largest in any log column) after 40 s: whether the simulator's first one or
 two free-run steps fly its float64 trim or the float32 one sent back. The
-tolerances: reach times 0.1 s (25 steps),
+tolerances: reach times 0.2 s (two navigation periods at 10 Hz: the last waypoint is
+reached grazing its acceptance circle, at 99.8 m of 100 m, where the distance hardly
+changes, so the centimetres between the flights move the crossing to a later
+navigation in one of them, measured 0.1 s in one run of six and 0.2 s in one of
+eight; the RTL turn after it starts later with it, so from there on the two tracks
+are compared as paths: 0.03 m apart without a shift, 16.7 m after one of 0.1 s, and
+21.7 m apart at the end; allowed: 5 m plus 5 x the distance flown in the shift),
 cross-track RMS 0.1 m, altitude-error RMS 0.2 m, the trajectories 5 m horizontally
 and 2 m vertically at every logged instant: the N = 100 figures of an unmatched
 start with a margin, x5 to x100 the measured differences.
@@ -96,12 +107,18 @@ START_TIMEOUT_S = 120.0  # hang guards only (imports on a loaded machine)
 RUN_TIMEOUT_S = 900.0
 
 # Tolerances between the two flights (module docstring)
-REACH_TIME_TOL_S = 0.1
+# two navigation periods at 10 Hz (module docstring), with the times' rounding
+REACH_TIME_TOL_S = 0.2 + 1e-9
 CROSS_TRACK_RMS_TOL_M = 0.1
 ALT_ERROR_RMS_TOL_M = 0.2
 ALT_ERROR_MAX_TOL_M = 0.5
 AIRSPEED_ERROR_RMS_TOL_MPS = 0.1
 POSITION_TOL_M = 5.0
+# After the last waypoint, reached a navigation later in one flight: the RTL turn
+# starts that much further on (50 m/s x the shift) and the tracks part by up to this
+# many times that (measured 16.7 m after a 0.1 s shift: x3.3), besides POSITION_TOL_M
+CRUISE_MPS = 50.0
+RTL_SHIFT_GROWTH = 5.0
 ALTITUDE_TOL_M = 2.0
 # On truth, 20 s: the first step (held trim in the client, the autopilot in-process)
 # and the wire's quantisation; measured 0.01-0.02 m
@@ -234,7 +251,7 @@ def fly_in_process(mission_path: Path) -> FlightResult:
     )
     return fly_mission(
         world.config, mission.items, duration_s=FLIGHT_S, home=mission.local_frame(),
-        initial_controls=trim, settle_s=SETTLE_S,
+        initial_controls=trim, settle_s=SETTLE_S, sample_every_step=True,
     )  # fmt: skip
 
 
@@ -328,18 +345,51 @@ def test_the_trajectories_agree_all_the_way_and_at_the_end(flights):
     pairs = np.array([(rows[round(t * 1e3)], j) for j, t in enumerate(sep[:, C_T])
                       if round(t * 1e3) in rows])  # fmt: skip
     assert len(pairs) >= len(loc) - 2  # every 10th step of both, t = 0 only in-process
+    # the RTL turn starts at the navigation after the last waypoint: reached a
+    # navigation period or two later in one flight (measured: 0, 0.1 or 0.2 s), the
+    # turn starts a few metres further on; from there on the two are compared as
+    # paths: each logged point of one within the tolerance of the other's path
+    last_sep = reach_events(run.summary["events"])[-1][1]
+    last_loc = [e.time_s for e in inprocess.events if e.kind == "reached"][-1]
+    shift = last_sep - last_loc
+    assert abs(shift) <= REACH_TIME_TOL_S
     i, j = pairs.T
+    legs = loc[i, C_T] <= min(last_sep, last_loc)
+    i, j = i[legs], j[legs]
     horizontal = np.hypot(loc[i, C_NORTH] - sep[j, C_NORTH], loc[i, C_EAST] - sep[j, C_EAST])
     vertical = np.abs(loc[i, C_ALT] - sep[j, C_ALT])
+    rtl_loc = loc[loc[:, C_T] > min(last_sep, last_loc)]
+    rtl_sep = sep[sep[:, C_T] > min(last_sep, last_loc)]
+    rtl_sep = rtl_sep[rtl_sep[:, C_T] <= loc[-1, C_T] + min(shift, 0.0)]  # (both flew it)
+    off_path = path_distances(rtl_sep, rtl_loc)
     assert horizontal.max() <= POSITION_TOL_M
     assert vertical.max() <= ALTITUDE_TOL_M
+    rtl_tol_m = POSITION_TOL_M + RTL_SHIFT_GROWTH * CRUISE_MPS * abs(shift)
+    assert off_path.max() <= rtl_tol_m
     final = run.summary["final"]["truth"]
     assert final["time_s"] == pytest.approx(FLIGHT_S)
     end = inprocess.world.simulation.truth()
     north, east = HOME.to_ne(end.lat_deg, end.lon_deg)
-    assert math.hypot(final["north_m"] - north, final["east_m"] - east) <= POSITION_TOL_M
+    apart = math.hypot(final["north_m"] - north, final["east_m"] - east)
+    assert apart <= rtl_tol_m
     assert abs(final["alt_msl_m"] - end.alt_msl_m) <= ALTITUDE_TOL_M
-    print(f"apart at most {horizontal.max():.3f} m horizontally, {vertical.max():.3f} m vertically")
+    print(
+        f"apart at most {horizontal.max():.3f} m horizontally, {vertical.max():.3f} m "
+        f"vertically; after the last waypoint (reached {shift:+.3f} s apart) at most "
+        f"{off_path.max():.2f} m off the other's path; at the end {apart:.2f} m apart"
+    )
+
+
+def path_distances(points: np.ndarray, path: np.ndarray) -> np.ndarray:
+    """Horizontal distance [m] of each log row of ``points`` from the polyline ``path``."""
+    p = points[:, [C_NORTH, C_EAST]]
+    a, b = path[:-1, [C_NORTH, C_EAST]], path[1:, [C_NORTH, C_EAST]]
+    ab = b - a
+    length2 = np.maximum(np.sum(ab * ab, axis=1), 1e-12)
+    ap = p[:, None, :] - a[None, :, :]
+    u = np.clip(np.sum(ap * ab[None], axis=2) / length2, 0.0, 1.0)
+    nearest = a[None] + u[..., None] * ab[None]
+    return np.min(np.hypot(*(p[:, None, :] - nearest).transpose(2, 0, 1)), axis=1)
 
 
 # --- the truth path and the CLI's refusals, without a second process

@@ -49,7 +49,11 @@ def test_takeoff_mode_on_the_ground_rolls_climbs_and_loiters_at_the_takeoff_alti
     pilot = loop.autopilot
     takeoffs = [e.message for e in pilot.events if e.kind == "takeoff"]
     print("\n", takeoffs)
-    assert takeoffs[0].startswith("runway take-off (TAKEOFF mode) on heading 40 deg to 50 m")
+    assert takeoffs[0].startswith("runway take-off (TAKEOFF mode) on heading")
+    assert takeoffs[0].endswith("deg to 50 m")
+    first = next(e for e in pilot.events if e.kind == "takeoff")
+    # the estimator's heading at rest on the 40 deg runway (mag-aligned): measured 39.4 deg
+    assert math.degrees(first.numbers["heading_rad"]) == pytest.approx(40.0, abs=1.5)
     assert takeoffs[1].startswith("take-off climb done")
     modes = [e.message for e in pilot.events if e.kind == "mode"]
     assert modes[-1] == "mode TAKEOFF -> LOITER (take-off altitude reached)"

@@ -2,8 +2,18 @@
 
 One ``update(estimate, dt)`` is the recipe, written once:
 
-    position in the home frame -> mode (mission executor, RTL, loiter, guided)
-    -> target -> L1 guidance -> bank; TECS -> pitch, throttle -> inner loops -> Controls
+    position in the home frame -> [navigation: failsafe checks -> mode (mission
+    executor, RTL, loiter, guided) -> target -> L1 guidance] -> bank; TECS -> pitch,
+    throttle -> inner loops -> Controls
+
+It is called at the loop rate (``params.loop_rate_hz``, ArduPlane's SCHED_LOOP_RATE,
+50 Hz: the caller's schedule, sitl.autopilot.flight) and runs the bracketed
+navigation at ``params.nav_rate_hz`` (10 Hz, ArduPlane's ``navigate`` task) on
+simulated time, holding the target and L1's lateral acceleration in between (the
+bank is made from it every update, as ArduPlane's nav_roll_cd). A mode change or a
+command that changes the mission, the home or the guided point runs the navigation
+at the next update. Take-off and landing (their own steering) and the GPS-loss hold
+run at the loop rate.
 
 Modes keep ArduPlane's numbers (ArduPlane/mode.h, the HEARTBEAT custom_mode). Stick
 modes (MANUAL, STABILIZE, FBWA) read ``pilot`` (sticks in [-1, 1], throttle in
@@ -26,6 +36,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from enum import IntEnum
+from typing import NamedTuple
 
 from sitl.autopilot import control, guidance
 from sitl.autopilot.control import AttitudeState, TecsOutput, TecsState
@@ -89,6 +100,8 @@ class Mode(IntEnum):
 
 
 STICK_MODES = frozenset({Mode.MANUAL, Mode.STABILIZE, Mode.FBWA})
+# A navigation update is due this early [s] (the sum of the loop's periods drifts).
+NAV_TIME_TOLERANCE_S = 1e-9
 # The modes the altitude floor and the GPS-loss hold guard.
 FLOOR_MODES = frozenset({Mode.AUTO, Mode.RTL, Mode.LOITER, Mode.GUIDED})
 
@@ -115,9 +128,12 @@ class AutopilotEvent:
     numbers: dict[str, float] = field(default_factory=dict)
 
 
-@dataclass(frozen=True)
-class AutopilotStatus:
-    """What the autopilot did in its last update (demands SI, frames as in Estimate)."""
+class AutopilotStatus(NamedTuple):
+    """What the autopilot did in its last update (demands SI, frames as in Estimate).
+
+    (A NamedTuple: immutable, and built at every update for a fraction of a frozen
+    dataclass's cost.)
+    """
 
     time_s: float
     mode: Mode
@@ -134,7 +150,7 @@ class AutopilotStatus:
 
 
 class Autopilot:
-    """The built-in autopilot; ``update`` once per estimate (any rate, typically 50-250 Hz)."""
+    """The built-in autopilot; ``update`` at the loop rate (any rate, typically 50 Hz)."""
 
     def __init__(
         self,
@@ -180,6 +196,12 @@ class Autopilot:
         self.failsafes = Failsafes(params)
         self._hold_roll_rad: float | None = None  # the GPS-loss hold's own roll [rad]
         self._hold_heading_rad: float | None = None  # and its directional gyro [rad]
+        # navigation at params.nav_rate_hz: its next time [s], the target and the L1
+        # output (with the target it was computed for) held until then
+        self._next_nav_s = -math.inf
+        self._nav_forced = True
+        self._nav_target: NavTarget | None = None
+        self._nav_guide: tuple[NavTarget, GuidanceOutput] | None = None
         if home is not None:
             self._make_executor(home)
 
@@ -194,6 +216,7 @@ class Autopilot:
     def set_guided_target(self, lat_deg: float, lon_deg: float, alt_rel_m: float) -> None:
         """The point GUIDED circles (lat, lon [deg], alt above home [m]); switch with set_mode."""
         self._guided = (lat_deg, lon_deg, alt_rel_m)
+        self._nav_forced = True
         if self.mode is Mode.GUIDED and self.home is not None:
             self._mode_target = self._loiter_at(self.home.to_ne(lat_deg, lon_deg), alt_rel_m)
 
@@ -206,6 +229,7 @@ class Autopilot:
         self._takeoff = self._landing = None
         self._takeoff_seq = self._landing_seq = None
         self.events.append(AutopilotEvent(time_s, "arm", "armed"))
+        self._nav_forced = True
         if self.mode is Mode.AUTO and self.executor is not None and self._last_position is not None:
             seq = self.executor.current if self.executor.current is not None else 0
             self.executor = self._new_executor(self.home)
@@ -232,6 +256,7 @@ class Autopilot:
         """Replace the mission; it starts from its first item (now, if flying AUTO)."""
         self.mission_items = tuple(items)
         self._mission_events_seen = 0
+        self._nav_forced = True
         if self.home is not None:
             self.executor = self._new_executor(self.home)
         self.events.append(
@@ -247,6 +272,7 @@ class Autopilot:
         self.executor = self._new_executor(self.home)
         self.executor.set_current(seq, time_s, self._last_position)
         self._mission_events_seen = 0
+        self._nav_forced = True
 
     @property
     def current_seq(self) -> int | None:
@@ -261,6 +287,7 @@ class Autopilot:
     def set_home(self, lat_deg: float, lon_deg: float, alt_msl_m: float, time_s: float) -> None:
         """Move home (DO_SET_HOME); the mission's altitudes stay relative to the new home."""
         self.home = LocalFrame(lat_deg, lon_deg, alt_msl_m)
+        self._nav_forced = True
         current = self.current_seq
         self.executor = self._new_executor(self.home)
         if current is not None and self._last_position is not None:
@@ -320,17 +347,16 @@ class Autopilot:
         if self._pending_mode is not None:
             mode, self._pending_mode = self._pending_mode, None
             self._enter(mode, now, "start" if self.status is None else "commanded", position)
-        self._check_failsafes(estimate, position, in_air)
-
-        target: NavTarget | None = None
-        if self.mode is Mode.AUTO:
-            target = self._auto_target(now, position)
-            self._start_auto_takeoff(target, estimate, position)
-        elif self.mode in (Mode.RTL, Mode.LOITER, Mode.GUIDED, Mode.TAKEOFF):
-            done = self.takeoff_alt_rel_m - TAKEOFF_ALT_TOLERANCE_M
-            if self.mode is Mode.TAKEOFF and position.alt_rel_m >= done:
-                self._enter(Mode.LOITER, now, "take-off altitude reached", position)
-            target = self._mode_target
+        navigate = self._navigation_due(now)
+        if navigate:
+            self._next_nav_s = (
+                math.floor((now + NAV_TIME_TOLERANCE_S) * p.nav_rate_hz) + 1.0
+            ) / p.nav_rate_hz
+            target = self._navigate(estimate, position, in_air)
+            self._nav_target = target
+            self._nav_forced = False
+        else:
+            target = self._nav_target
 
         phase: str | None = None
         if self._takeoff is not None:
@@ -362,8 +388,12 @@ class Autopilot:
             if self.failsafes.holding_gps:
                 guide, bank, alt_cmd = self._gps_hold(estimate, dt_s)
                 phase = "gps-hold"
+                self._nav_guide = None  # (L1 afresh after the hold)
             else:
-                guide = self._guide(target, estimate, position)
+                held = self._nav_guide
+                if navigate or held is None or held[0] is not target:
+                    held = self._nav_guide = (target, self._guide(target, estimate, position))
+                guide = held[1]  # (the lateral acceleration held between navigations)
                 bank = control.bank_for_lateral_accel_rad(guide.lateral_accel_mps2, estimate, p)
                 alt_cmd = target.alt_rel_m
             speed_cmd = self._airspeed_cmd()
@@ -395,6 +425,36 @@ class Autopilot:
             phase,
         )
         return controls
+
+    # --- navigation, at its own rate
+    def _navigation_due(self, now: float) -> bool:
+        """True when the navigation runs in this update: at nav_rate_hz, or when forced.
+
+        Forced: the first update, and after a mode change or a command that changes
+        the mission, the home or the guided point (``_nav_forced``).
+        """
+        return self._nav_forced or now + NAV_TIME_TOLERANCE_S >= self._next_nav_s
+
+    def _navigate(
+        self, estimate: Estimate, position: NavPosition, in_air: bool
+    ) -> NavTarget | None:
+        """The navigation task: failsafe checks, the mode's target, mission progress.
+
+        ArduPlane runs these in its 10 Hz ``navigate`` task (and the failsafe checks
+        at 10 Hz or slower); between runs the target and L1's demand are held.
+        """
+        now = estimate.time_s
+        self._check_failsafes(estimate, position, in_air)
+        target: NavTarget | None = None
+        if self.mode is Mode.AUTO:
+            target = self._auto_target(now, position)
+            self._start_auto_takeoff(target, estimate, position)
+        elif self.mode in (Mode.RTL, Mode.LOITER, Mode.GUIDED, Mode.TAKEOFF):
+            done = self.takeoff_alt_rel_m - TAKEOFF_ALT_TOLERANCE_M
+            if self.mode is Mode.TAKEOFF and position.alt_rel_m >= done:
+                self._enter(Mode.LOITER, now, "take-off altitude reached", position)
+            target = self._mode_target
+        return target
 
     # --- take-off, landing, failsafes
     def _on_ground(self, estimate: Estimate, position: NavPosition) -> bool:
@@ -437,6 +497,7 @@ class Autopilot:
 
     def _end_takeoff(self, time_s: float, position: NavPosition, how: str = "done") -> None:
         self._takeoff = None
+        self._nav_guide = None  # (L1 afresh on the climb's end)
         self._tecs = TecsState()  # the energy loops start from the climb being flown
         self.events.append(
             AutopilotEvent(
@@ -627,6 +688,8 @@ class Autopilot:
         previous = self.mode
         alt_now = self._current_alt_cmd(position)
         self.mode = mode
+        self._nav_forced = True  # (the new mode's target at this or the next update)
+        self._nav_guide = None
         if self._takeoff is not None:
             reached = position.alt_rel_m >= self._takeoff.alt_rel_m - TAKEOFF_ALT_TOLERANCE_M
             self._end_takeoff(time_s, position, "done" if reached else f"ended by {mode.name}")

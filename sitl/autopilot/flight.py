@@ -1,28 +1,39 @@
 """Fly a mission in-process: World -> sensors -> Estimator -> Autopilot -> World.
 
-``fly_mission(world_config, mission)`` is the closed loop, written once, at the
-simulator's rate (250 Hz):
+``fly_mission(world_config, mission)`` is the closed loop, written once. The physics
+runs at its rate (250 Hz, sitl.simulation.SITL_DT_S); the autopilot at its loop rate
+(``params.loop_rate_hz``, 50 Hz: ArduPlane's SCHED_LOOP_RATE), which must divide
+the physics rate, every ``steps_per_update`` physics steps:
 
-    every reading of the last step -> Estimator.update (or Estimate.from_truth)
-    -> Autopilot.update(estimate, dt) -> World.step(controls)
+    the readings sampled at the end of the last update's interval
+    -> Estimator.update (or Estimate.from_truth) -> Autopilot.update(estimate, dt)
+    -> World.advance(controls, steps_per_update): the controls held, one batch
+
+The sensors are sampled once per update interval, at its end: the IMU reading is
+the interval's mean body rate and specific force (an integrating IMU: delta angle
+and delta velocity over the interval; World.advance), and its configured rate is
+lowered to the loop rate (``integrating_imu``) so that its white noise is that of
+a mean over the interval; slower sensors give a reading when one is due.
 
 Until the estimator has a GPS home and has settled (``settle_s``) the start
-controls are held (an air start, trimmed). Every ``record_every`` steps one row of
-truth, estimate, demands and controls goes into ``FlightResult.log`` (columns C_*
-below); the summary (``FlightSummary``) is measured from that log. The same seed
-gives the same flight, bit for bit: nothing here reads a clock except the wall
-time it reports.
+controls are held (an air start, trimmed). Every ``record_every`` physics steps one
+row of truth, estimate, demands and controls goes into ``FlightResult.log``
+(columns C_* below, built by ``log_row``); the summary (``FlightSummary``) is
+measured from that log. The same seed gives the same flight, bit for bit: nothing
+here reads a clock except the wall time it reports.
 """
 
 import math
 import time
+from array import array
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from typing import Protocol
 
 import numpy as np
 
 from sitl import frames
-from sitl.autopilot.autopilot import Autopilot, AutopilotEvent, Mode
+from sitl.autopilot.autopilot import Autopilot, AutopilotEvent, AutopilotStatus, Mode
 from sitl.autopilot.estimator import Estimate, Estimator, EstimatorConfig
 from sitl.autopilot.guidance import LocalFrame
 from sitl.autopilot.mission import MissionItem, NavKind, NavTarget
@@ -277,21 +288,63 @@ def default_start_controls(config: WorldConfig, params: AutopilotParams) -> Cont
     return Controls(elevator=params.trim_elevator, throttle=params.trim_throttle)
 
 
-# Log rows are stored in chunks of this many (about 10 min at 25 Hz per 16 k rows).
-LOG_CHUNK_ROWS = 4096
+def steps_per_update(params: AutopilotParams, dt_s: float) -> int:
+    """Physics steps per autopilot update: the physics rate over ``params.loop_rate_hz``.
+
+    ValueError unless the loop rate divides the physics rate (1 / ``dt_s`` [s]).
+    """
+    ratio = 1.0 / (dt_s * params.loop_rate_hz)
+    n = round(ratio)
+    if n < 1 or abs(ratio - n) > RATE_RATIO_TOLERANCE * ratio:
+        raise ValueError(
+            f"the autopilot's loop rate {params.loop_rate_hz:g} Hz (SCHED_LOOP_RATE) must "
+            f"divide the physics rate {1.0 / dt_s:g} Hz"
+        )
+    return n
+
+
+def integrating_imu(config: WorldConfig, rate_hz: float) -> WorldConfig:
+    """``config`` with its accelerometer and gyroscope read at most at ``rate_hz`` [Hz].
+
+    Read once per update interval, the IMU gives the interval's mean (World.advance);
+    its per-reading white noise is then that of ``rate_hz`` (noise density x
+    sqrt(rate), sitl.sensors.noise.white_sigma_from_density), as a real IMU's
+    output at that rate. An IMU configured slower than that stays as it is.
+    """
+    sensors = config.sensors
+    if sensors is None:
+        return config
+    changes = {}
+    for name in ("accelerometer", "gyroscope"):
+        imu = getattr(sensors, name)
+        if imu is not None and imu.rate_hz > rate_hz:
+            changes[name] = replace(imu, rate_hz=rate_hz)
+    return replace(config, sensors=replace(sensors, **changes)) if changes else config
+
+
+# The loop rate divides the physics rate within this fraction (float steps).
+RATE_RATIO_TOLERANCE = 1e-6
 
 
 class FlightLoop:
-    """One flight, one physics step per ``step()``: the recipe of the module docstring.
+    """One flight: the recipe of the module docstring, stepped by its runner.
 
-    The runner owns the clock: ``fly_mission`` steps it as fast as it can; the
-    ``sitl fly`` runner paces it and lets its services (MAVLink vehicle, recorder,
-    MQTT) look at it after every step. Attributes a service reads: ``world``,
-    ``autopilot``, ``estimator`` (None on truth), ``estimate`` and ``truth`` of the
-    time the controls were computed for, ``controls`` being flown, ``active``,
-    ``steps`` and ``error`` (a crash or non-finite state ended the flight).
-    Commands a service gives go to ``autopilot`` (modes, arming, missions) and
-    ``world`` (``inject``, ``set_wind``); they act from the next step on.
+    ``step()`` advances one physics step (the autopilot updates at the steps that are
+    multiples of ``steps_per_update``, the controls are held in between);
+    ``step_update()`` advances to the next update (or log row) in one World call,
+    the same flight bit for bit. Both return False once the flight ended.
+
+    The runner owns the clock: ``fly_mission`` steps it with ``step_update`` as fast
+    as it can; the ``sitl fly`` runner paces it and lets its services (MAVLink
+    vehicle, recorder, MQTT) look at it after every step. Attributes a service reads:
+    ``world``, ``autopilot``, ``estimator`` (None on truth), ``estimate`` of the
+    last update (the time the controls were computed for), ``truth`` (now),
+    ``controls`` being flown, ``readings`` sampled by the last step (empty between
+    samplings; with ``sample_every_step`` those of every step since the last
+    update), ``active``, ``steps`` (physics steps) and ``error`` (a crash or
+    non-finite state ended the flight). Commands a service gives go to
+    ``autopilot`` (modes, arming, missions) and ``world`` (``inject``,
+    ``set_wind``); they act from the next update on.
     """
 
     def __init__(
@@ -308,11 +361,14 @@ class FlightLoop:
         settle_s: float = DEFAULT_SETTLE_S,
         mode: Mode = Mode.AUTO,
         float32_controls: bool = False,
+        sample_every_step: bool = False,
     ) -> None:
         """See ``fly_mission`` for the arguments.
 
         ``float32_controls``: fly the controls rounded to float32, as they would come
-        over MAVLink (a recorded flight then replays exactly).
+        over MAVLink (a recorded flight then replays exactly). The loop rate is read
+        here (a later change of ``params.loop_rate_hz`` needs a new loop, as
+        ArduPlane's SCHED_LOOP_RATE needs a reboot).
         """
         if params is None:
             params = params_for(world_config.aircraft.name)
@@ -320,14 +376,21 @@ class FlightLoop:
             raise ValueError("flying on the sensors needs a world with sensors (sensors=None)")
         if record_every < 1:
             raise ValueError(f"record_every must be >= 1, got {record_every}")
+        self.dt_s = world_config.simulation.dt_s
+        self.steps_per_update = steps_per_update(params, self.dt_s)
+        self.update_dt_s = self.steps_per_update * self.dt_s  # the autopilot's period [s]
         self.params = params
         self.home = home if home is not None else default_home(world_config)
         self.held = initial_controls or default_start_controls(world_config, params)
         self.float32_controls = float32_controls
         if float32_controls:
             self.held = self.held.float32()
-        self.world = World(world_config)
-        self.dt_s = world_config.simulation.dt_s
+        self.sample_every_step = sample_every_step
+        self.world = World(
+            world_config
+            if sample_every_step
+            else integrating_imu(world_config, params.loop_rate_hz)
+        )
         self.estimator = None if use_truth else Estimator(estimator_config)
         self.autopilot = Autopilot(params, mission, self.home, mode=mode)
         self.record_every = record_every
@@ -337,15 +400,9 @@ class FlightLoop:
         self.error: str | None = None
         self.steps = 0
         self.readings: list = []
-        self.truth: Truth = self.world.simulation.truth()
+        self._home_ll = (self.home.lat_deg, self.home.lon_deg)
         self.estimate: Estimate = Estimate.from_truth(self.truth, self._home_ll)
-        self._chunks: list[np.ndarray] = []
-        self._chunk = np.full((LOG_CHUNK_ROWS, LOG_COLUMNS), np.nan)
-        self._rows_in_chunk = 0
-
-    @property
-    def _home_ll(self) -> tuple[float, float]:
-        return (self.home.lat_deg, self.home.lon_deg)
+        self._log = array("d")  # the rows, flat (8 bytes a number; C_* columns a row)
 
     @property
     def time_s(self) -> float:
@@ -353,53 +410,92 @@ class FlightLoop:
         return self.world.time_s
 
     @property
+    def truth(self) -> Truth:
+        """The world's truth now (built once per state, when asked for)."""
+        return self.world.simulation.truth()
+
+    @property
     def ended(self) -> bool:
         """True once a crash or a non-finite state ended the flight."""
         return self.error is not None
 
     def step(self) -> bool:
-        """Estimate now, let the autopilot decide, step the world; False once ended."""
+        """One physics step (an autopilot update first when one is due); False once ended."""
+        return self._advance(1)
+
+    def step_update(self, max_steps: int | None = None) -> bool:
+        """To the next autopilot update or log row (at most ``max_steps``); False once ended.
+
+        One World call for the whole stretch: the flight is that of as many ``step()``
+        calls, bit for bit.
+        """
+        n, every, steps = self.steps_per_update, self.record_every, self.steps
+        k = min(n - steps % n, every - steps % every)
+        if max_steps is not None:
+            k = max(1, min(k, max_steps))
+        return self._advance(k)
+
+    def _advance(self, k: int) -> bool:
+        """Update if due, record if due, then ``k`` physics steps (within one interval)."""
         if self.error is not None:
             return False
-        truth = self.truth = self.world.simulation.truth()
-        estimator = self.estimator
-        if estimator is None:
-            estimate = Estimate.from_truth(truth, self._home_ll)
-            self.active = True
-        else:
-            update = estimator.update
-            for reading in self.readings:
-                update(reading)
-            estimate = estimator.estimate()
-            if not self.active:
-                self.active = estimator.home is not None and truth.time_s >= self.settle_s
-        self.estimate = estimate
-        if self.active:
-            controls = self.autopilot.update(estimate, self.dt_s)
-            self.controls = controls.float32() if self.float32_controls else controls
-        if self.steps % self.record_every == 0:
-            self._record(truth, estimate)
-        self.steps += 1
+        steps, n = self.steps, self.steps_per_update
+        if steps % n == 0:
+            self._update()
+        if steps % self.record_every == 0:
+            self._record()
+        self.steps = steps + k
         try:
-            self.readings = self.world.step(self.controls)
+            if self.sample_every_step:  # (World.step's readings, all of the interval)
+                readings = [] if steps % n == 0 else self.readings
+                for _ in range(k):
+                    readings += self.world.step(self.controls)
+                self.readings = readings
+            else:
+                self.readings = self.world.advance(self.controls, k, sample=self.steps % n == 0)
         except (CrashError, NonFiniteStateError) as exc:
             self.error = f"{type(exc).__name__}: {exc}"
             return False
         return True
 
-    def _record(self, truth: Truth, estimate: Estimate) -> None:
-        if self._rows_in_chunk == LOG_CHUNK_ROWS:
-            self._chunks.append(self._chunk)
-            self._chunk = np.full((LOG_CHUNK_ROWS, LOG_COLUMNS), np.nan)
-            self._rows_in_chunk = 0
-        self._chunk[self._rows_in_chunk] = _row(
-            self.world, truth, estimate, self.autopilot, self.home, self.active, self.controls
+    def _update(self) -> None:
+        """Estimate now, and let the autopilot decide (once it is active)."""
+        estimator = self.estimator
+        if estimator is None:
+            estimate = Estimate.from_truth(self.truth, self._home_ll)
+            self.active = True
+        else:
+            estimator.update_all(self.readings)
+            estimate = estimator.estimate()
+            if not self.active:
+                self.active = estimator.home is not None and self.time_s >= self.settle_s
+        self.estimate = estimate
+        if self.active:
+            controls = self.autopilot.update(estimate, self.update_dt_s)
+            self.controls = controls.float32() if self.float32_controls else controls
+
+    def _record(self) -> None:
+        # the sensors' truth of this very state, if there is one, saves building another
+        # (the row reads position, attitude and airspeed, not the IMU's quantities)
+        truth = self.world.sampled_truth
+        if truth is None or truth.time_s != self.world.time_s:
+            truth = self.truth
+        self._log.extend(
+            log_row(
+                truth.time_s,
+                self.active,
+                self.autopilot.status if self.active else None,
+                self.controls,
+                self.home,
+                truth,
+                self.estimate,
+                float(self.world.simulation.outputs()[O_ALPHA]),
+            )
         )
-        self._rows_in_chunk += 1
 
     def log(self) -> np.ndarray:
         """The log so far: one row (C_* columns) per ``record_every`` steps."""
-        return np.concatenate([*self._chunks, self._chunk[: self._rows_in_chunk]])
+        return np.frombuffer(self._log).copy().reshape(-1, LOG_COLUMNS)
 
     def summary(self) -> FlightSummary:
         """The figures of the flight so far."""
@@ -436,6 +532,7 @@ def fly_mission(
     record_every: int = 10,
     settle_s: float = DEFAULT_SETTLE_S,
     mode: Mode = Mode.AUTO,
+    sample_every_step: bool = False,
 ) -> FlightResult:
     """Fly ``mission`` for ``duration_s`` [s] of simulated time (module docstring).
 
@@ -447,6 +544,11 @@ def fly_mission(
     throttle and elevator). ``progress(time_s)`` is called every simulated second.
     ``record_every``: one log row per so many steps (10: 25 Hz at 250 Hz).
     A crash or a non-finite state ends the flight early (``FlightResult.error``).
+    ``sample_every_step``: the sensors are read at every physics step (World.step,
+    the IMU at its configured rate) and the estimator takes every reading, the
+    autopilot still at its loop rate: what the autopilot sees over the PX4 HIL link
+    (bridge.autopilot_client); slower than the default (one World call and one
+    sampling per update, the IMU integrating over the interval).
     """
     loop = FlightLoop(
         world_config,
@@ -459,37 +561,69 @@ def fly_mission(
         record_every=record_every,
         settle_s=settle_s,
         mode=mode,
+        sample_every_step=sample_every_step,
     )
     n_steps = round(duration_s / loop.dt_s)
     steps_per_s = max(1, round(1.0 / loop.dt_s))
+    next_progress = 0 if progress is not None else n_steps
     start_wall = time.perf_counter()
-    for step in range(n_steps):
-        if progress is not None and step % steps_per_s == 0:
+    while loop.steps < n_steps:
+        if progress is not None and loop.steps >= next_progress:
             progress(loop.time_s)
-        if not loop.step():
+            next_progress += steps_per_s
+        if not loop.step_update(min(n_steps, next_progress) - loop.steps):
             break
     return loop.result(wall_s=time.perf_counter() - start_wall)
 
 
-def _row(
-    world: World,
-    truth: Truth,
-    estimate: Estimate,
-    pilot: Autopilot,
-    home: LocalFrame,
+class TruthLike(Protocol):
+    """What a log row reads of the truth (sitl.truth.Truth, bridge's HilState)."""
+
+    @property
+    def lat_deg(self) -> float: ...
+    @property
+    def lon_deg(self) -> float: ...
+    @property
+    def alt_msl_m(self) -> float: ...
+    @property
+    def quaternion(self) -> tuple[float, float, float, float]: ...
+    @property
+    def true_airspeed_mps(self) -> float: ...
+
+
+def log_row(
+    time_s: float,
     active: bool,
+    status: AutopilotStatus | None,
     controls: Controls,
+    home: LocalFrame | None,
+    truth: TruthLike | None,
+    estimate: Estimate | None,
+    alpha_rad: float = math.nan,
 ) -> list[float]:
-    """One log row (C_* columns)."""
-    north, east = home.to_ne(truth.lat_deg, truth.lon_deg)
-    north_est, east_est = home.to_ne(estimate.lat_deg, estimate.lon_deg)
-    roll, pitch, heading = frames.quaternion_to_euler(*truth.quaternion)
-    dot = abs(sum(a * b for a, b in zip(estimate.quaternion, truth.quaternion, strict=True)))
-    attitude_err = 2.0 * math.acos(min(1.0, dot))
-    heading_err = frames.wrap_pi(estimate.heading_rad - heading)
-    pos_err = math.dist((north_est, east_est, estimate.alt_msl_m), (north, east, truth.alt_msl_m))
-    status = pilot.status if active else None
+    """One log row (C_* columns): NaN for what is not known (no truth, estimate, home).
+
+    ``status``: the autopilot's last (None while the start controls are held);
+    ``alpha_rad``: the truth's angle of attack (NaN: not known).
+    """
     nan = math.nan
+    north = east = north_est = east_est = alt = alt_est = tas = tas_est = nan
+    roll = pitch = heading = attitude_err = heading_err = pos_err = gps_ok = nan
+    if home is not None:
+        if truth is not None:
+            north, east = home.to_ne(truth.lat_deg, truth.lon_deg)
+            roll, pitch, heading = frames.quaternion_to_euler(*truth.quaternion)
+            alt, tas = truth.alt_msl_m - home.alt_msl_m, truth.true_airspeed_mps
+        if estimate is not None:
+            north_est, east_est = home.to_ne(estimate.lat_deg, estimate.lon_deg)
+            alt_est, tas_est = estimate.alt_msl_m - home.alt_msl_m, estimate.airspeed_mps
+            gps_ok = float(estimate.gps_ok)
+            if truth is not None:
+                qe, qt = estimate.quaternion, truth.quaternion
+                dot = abs(qe[0] * qt[0] + qe[1] * qt[1] + qe[2] * qt[2] + qe[3] * qt[3])
+                attitude_err = 2.0 * math.acos(min(1.0, dot))
+                heading_err = frames.wrap_pi(estimate.heading_rad - heading)
+                pos_err = math.dist((north_est, east_est, alt_est), (north, east, alt))
     mode = seq = leg = xtrack = xtrack_true = nu = circle = nan
     alt_cmd = tas_cmd = bank_cmd = pitch_cmd = nan
     if status is not None:
@@ -501,10 +635,10 @@ def _row(
         if status.guidance is not None and target is not None:
             g = status.guidance
             xtrack, nu, circle = g.cross_track_m, g.nu_rad, float(g.phase == "circle")
-            xtrack_true, leg = _cross_track(target.kind, target, north, east)
-    alpha = float(world.simulation.outputs()[O_ALPHA])
+            if truth is not None:
+                xtrack_true, leg = _cross_track(target.kind, target, north, east)
     return [
-        truth.time_s,
+        time_s,
         float(active),
         mode,
         seq,
@@ -513,13 +647,13 @@ def _row(
         xtrack_true,
         nu,
         circle,
-        truth.alt_msl_m - home.alt_msl_m,
-        estimate.alt_msl_m - home.alt_msl_m,
+        alt,
+        alt_est,
         alt_cmd,
-        truth.true_airspeed_mps,
-        estimate.airspeed_mps,
+        tas,
+        tas_est,
         tas_cmd,
-        alpha,
+        alpha_rad,
         north,
         east,
         north_est,
@@ -536,5 +670,5 @@ def _row(
         controls.elevator,
         controls.rudder,
         controls.throttle,
-        float(estimate.gps_ok),
+        gps_ok,
     ]

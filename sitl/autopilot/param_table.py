@@ -127,6 +127,9 @@ AUTOPILOT_SPECS: tuple[ParamSpec, ...] = (
     _p("FENCE_ALT_MIN", "min_alt_rel_m", 1.0, 0.0, 10000.0, "m", "altitude floor; 0 off"),
     _p("FENCE_MARGIN", "min_alt_margin_m", 1.0, 0.0, 1000.0, "m", "climb above the floor"),
     _p("FENCE_RADIUS", "fence_radius_m", 1.0, 0.0, 100000.0, "m", "fence circle; 0 off"),
+    # SCHED_LOOP_RATE: read when the flight starts (ArduPlane: @RebootRequired)
+    _p("SCHED_LOOP_RATE", "loop_rate_hz", 1.0, 1.0, 400.0, "Hz", "attitude/TECS rate", True),
+    _p("SCHED_NAV_RATE", "nav_rate_hz", 1.0, 1.0, 50.0, "Hz", "navigation rate", True),
 )
 
 # Failure injection and weather (ArduPilot SITL's SIM_* names): no AutopilotParams field.

@@ -5,12 +5,23 @@ normalised controls of ``sitl.state.Controls`` (aileron, elevator, rudder in [-1
 the book's signs; throttle in [0, 1]), so a gain such as ``roll_kp`` is "aileron per
 radian of roll error". The names follow ArduPlane's parameters where one exists
 (RLL2SRV_*, PTCH2SRV_*, YAW2SRV_*, TECS_*, NAVL1_*, WP_RADIUS, WP_LOITER_RAD,
-LIM_ROLL_CD, LIM_PITCH_*, THR_MIN/MAX, ALT_HOLD_RTL); the values are ours, tuned in
-the simulator on the profile named (tests/test_autopilot_circuit.py flies them).
+LIM_ROLL_CD, LIM_PITCH_*, THR_MIN/MAX, ALT_HOLD_RTL, SCHED_LOOP_RATE); the values are
+ours, tuned in the simulator on the profile named (tests/test_autopilot_circuit.py
+flies them).
 """
 
 import math
 from dataclasses import dataclass, fields, replace
+
+# ArduPlane's rates (ArduPlane/Plane.cpp, Plane::scheduler_tasks; AP_Scheduler.cpp):
+# the main loop runs at SCHED_LOOP_RATE, 50 Hz for planes (SCHEDULER_DEFAULT_LOOP_RATE,
+# 400 Hz only for copters): ahrs_update, stabilize (the attitude loops) and set_servos
+# are its FAST_TASKs, update_speed_height (TECS's 50 Hz part) runs at 50 Hz, and
+# navigate (the mission and L1) and update_alt (TECS's pitch and throttle demands) at
+# 10 Hz. Ours: attitude and the whole TECS step at the loop rate, navigation (mission
+# executor, L1, failsafe checks) at ARDUPLANE_NAVIGATE_RATE_HZ.
+ARDUPLANE_SCHED_LOOP_RATE_HZ = 50.0  # SCHED_LOOP_RATE default (plane)
+ARDUPLANE_NAVIGATE_RATE_HZ = 10.0  # SCHED_TASK(navigate, 10, ...)
 
 # ArduPlane's defaults, where a value is taken from it (ArduPlane 4.x parameter list).
 ARDUPLANE_NAVL1_PERIOD_S = 17.0  # NAVL1_PERIOD
@@ -99,6 +110,11 @@ class AutopilotParams:
     min_alt_rel_m: float = 0.0  # altitude floor above home in AUTO/RTL/LOITER/GUIDED; 0: off
     min_alt_margin_m: float = 10.0  # climb this far above the floor before going on [m]
     fence_radius_m: float = 0.0  # geofence circle about home; 0: off (FENCE_RADIUS)
+    # --- rates (SCHED_LOOP_RATE; ArduPlane's navigate task): attitude and TECS run at
+    # loop_rate_hz (a divisor of the physics rate: sitl.autopilot.flight), navigation
+    # (mission, L1, failsafe checks) at nav_rate_hz; controls are held in between
+    loop_rate_hz: float = ARDUPLANE_SCHED_LOOP_RATE_HZ  # [Hz]
+    nav_rate_hz: float = ARDUPLANE_NAVIGATE_RATE_HZ  # [Hz]
 
     def __post_init__(self) -> None:
         """Refuse limits that cannot hold (ValueError)."""
@@ -165,6 +181,8 @@ class AutopilotParams:
             problems.append("fs_gcs_timeout_s must be positive")
         if self.min_alt_rel_m < 0.0 or self.min_alt_margin_m < 0.0:
             problems.append("min_alt_rel_m and min_alt_margin_m must be >= 0 (0: off)")
+        if not 0.0 < self.nav_rate_hz <= self.loop_rate_hz:
+            problems.append("rates must be 0 < nav_rate_hz <= loop_rate_hz")
         if self.fence_radius_m < 0.0:
             problems.append("fence_radius_m must be >= 0 (0: off)")
         elif 0.0 < self.fence_radius_m <= self.loiter_radius_m + self.acceptance_radius_m:
