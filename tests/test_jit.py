@@ -39,3 +39,52 @@ def test_compiled_and_interpreted_agree():
 
 def test_same_inputs_same_flight_bit_for_bit():
     assert run(False).tobytes() == run(False).tobytes()
+
+
+def test_plain_python_mode_needs_no_numba():
+    program = (
+        "import json, sys\n"
+        "from sitl import frames, jit\n"
+        "print(json.dumps({'mode': jit.MODE, 'numba': 'numba' in sys.modules,"
+        " 'plain': type(frames.wrap_pi).__name__}))"
+    )
+    env = {**os.environ, "NUMBA_DISABLE_JIT": "1"}
+    out = subprocess.run(
+        [sys.executable, "-c", program], env=env, capture_output=True, text=True, check=True
+    )
+    assert json.loads(out.stdout) == {"mode": "python", "numba": False, "plain": "function"}
+
+
+def test_the_digest_follows_every_source_and_the_cache_numba_s_version(tmp_path, monkeypatch):
+    from importlib import metadata
+
+    from sitl import jit
+
+    (tmp_path / "a.py").write_text("x = 1\n")
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "sub" / "b.py").write_text("y = 2\n")
+    monkeypatch.setattr(jit, "_PACKAGE_DIR", tmp_path)
+    first = jit.source_digest()
+    assert len(first) == 16 and first == jit.source_digest()
+    (tmp_path / "sub" / "b.py").write_text("y = 3\n")
+    second = jit.source_digest()
+    assert second != first
+    (tmp_path / "sub" / "b.py").rename(tmp_path / "b.py")  # same text, another path
+    assert jit.source_digest() != second
+    assert jit.aot_module_name() == "k_" + jit.source_digest()
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    cache = jit._cache_dir()
+    assert cache.parent == tmp_path / "cache" / "sitl-bridge"
+    assert cache.name.startswith("numba-") and jit._numba_version() == metadata.version("numba")
+
+
+def test_export_names_are_module_qualified():
+    from sitl import jit, simulation
+    from sitl.autopilot import estimator
+
+    assert jit.export_name(simulation.Simulation.step) == "sitl__simulation__Simulation__step"
+    assert "sitl__simulation__checked_advance" in jit.KERNELS
+    cross = jit.KERNELS["sitl__autopilot__estimator___cross"]  # the Python function
+    assert jit.export_name(cross) == "sitl__autopilot__estimator___cross"
+    assert cross.__module__ == estimator.__name__
+    assert "sitl__autopilot__estimator___cross" in jit.KERNELS
