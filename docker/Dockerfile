@@ -9,18 +9,23 @@ ENV PYTHONDONTWRITEBYTECODE=1 \
     PIP_NO_CACHE_DIR=1 \
     PIP_DISABLE_PIP_VERSION_CHECK=1
 
-# numba and llvmlite come as wheels: no compiler needed
 RUN useradd --create-home --uid 1000 --shell /usr/sbin/nologin sitl
 
 WORKDIR /opt/sitl-bridge
-COPY pyproject.toml README.md ./
+COPY pyproject.toml setup.py README.md ./
 COPY sitl ./sitl
 COPY bridge ./bridge
 COPY missions ./missions
-RUN pip install . && rm -rf build *.egg-info
+# numba and llvmlite come as wheels; the install compiles the kernels ahead of time
+# (setup.py -> python -m sitl.aot build: a C compiler, then removed), so that sitl runs
+# without loading numba (about 85 MB resident instead of 210 MB)
+RUN apt-get update \
+    && apt-get install -y --no-install-recommends gcc libc6-dev \
+    && pip install . \
+    && apt-get purge -y gcc libc6-dev && apt-get autoremove -y \
+    && rm -rf /var/lib/apt/lists/* build *.egg-info
 
 USER sitl
-# compiled kernels are cached under ~/.cache/sitl-bridge (the sitl user's home);
 # relative paths (missions/book-scenario.plan) resolve against the repository copy
 ENTRYPOINT ["sitl"]
 CMD ["--help"]

@@ -111,7 +111,7 @@ def test_the_dockerfile_is_slim_non_root_installs_the_repository_and_runs_sitl()
     users = [line.split()[1] for line in instructions if line.startswith("USER ")]
     assert users and users[-1] not in ("root", "0")
     assert 'ENTRYPOINT ["sitl"]' in instructions
-    assert any(re.match(r"RUN pip install \.( |$)", line) for line in instructions)
+    assert any(re.search(r"\bpip install \.( |$)", line) for line in instructions)
     for line in instructions:
         if line.startswith("COPY "):
             *sources, _ = line.split()[1:]
