@@ -11,13 +11,13 @@ one batch of five physics steps, the sensors sampled at the batch's end (the IMU
 integrating over it): sitl.autopilot.flight. In the same run, rounds
 interleaved (the machines are shared and noisy: only ratios measured together mean
 anything), the JSBSim reference loop of benchmarks/bench_physics.py (c172p
-``fdm.run()`` at its 120 Hz, physics only) over the same simulated time. Then
-(--profile) where the time goes, by module and by function, and the memory figure:
-a child process flies the same mission for 600 s, and its peak RSS
-(``resource.getrusage(RUSAGE_CHILDREN).ru_maxrss``) is held against 150 MB; the
-child starts after this process has compiled the kernels into numba's disk cache,
-as a second ``sitl fly`` would (a first run after an edit of sitl/ compiles them:
-259 MB instead of 194 MB, measured here).
+``fdm.run()`` at its 120 Hz, physics only) over the same simulated time. Then the
+memory figure: the README's main job, ``sitl fly --mission
+missions/book-scenario.plan --speed max``, as a child process, its peak RSS
+(``os.wait4``'s ru_maxrss) held against 150 MB, on the kernels pip install compiled
+ahead of time (sitl/jit.py: no numba loaded) and, for comparison, on numba's JIT
+(``SITL_AOT=0``, from the disk cache this process has just filled); and (--profile)
+where the time goes, by module and by function.
 
     python benchmarks/bench_mission.py [--seconds 600] [--rounds 3] [--profile]
 """
@@ -25,11 +25,12 @@ as a second ``sitl fly`` would (a first run after an edit of sitl/ compiles them
 import argparse
 import cProfile
 import math
+import os
 import pstats
-import resource
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 from collections import defaultdict
 from pathlib import Path
@@ -38,6 +39,7 @@ from bench_physics import jsbsim_cruise
 from rich.console import Console
 from rich.table import Table
 
+from sitl import jit
 from sitl.aircraft import load_aircraft
 from sitl.autopilot.flight import FlightResult, fly_mission
 from sitl.autopilot.guidance import LocalFrame
@@ -54,7 +56,6 @@ ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_MISSION = ROOT / "missions" / "book-scenario.plan"
 TARGET_REAL_TIME = 300.0  # x real time: a 10-minute mission in under 2 s (issue 7)
 TARGET_RSS_MB = 150.0  # peak resident memory of a process flying the default mission
-MEMORY_FLIGHT_S = 600.0
 JSBSIM_RATE_HZ = 120.0  # c172p's default fdm step (bench_physics.py)
 JSBSIM_STEPS = 20_000  # per round: its figure is per step, the loop's length hardly matters
 SEED = 1
@@ -127,18 +128,23 @@ def jsbsim_real_time(steps: int) -> tuple[float, float]:
     return simulated / wall, simulated / cpu
 
 
-def peak_rss_mb(seconds: float) -> float:
-    """Peak RSS [MB] of a child process that flies the default mission for ``seconds``."""
-    before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-    subprocess.run(
-        [sys.executable, __file__, "--child-fly", str(seconds)],
-        check=True,
-        cwd=ROOT,
-    )
-    after = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-    if after <= before:
-        raise RuntimeError("the flying child was not the largest child: run this alone")
-    return after / KB_PER_MB
+def peak_rss_mb(kernels: str) -> float:
+    """Peak RSS [MB] of ``sitl fly`` flying the default mission (the README's main job).
+
+    ``kernels``: "aot" (the module pip install built, if it matches the sources) or
+    "jit" (``SITL_AOT=0``: numba's JIT from its disk cache, which this process filled).
+    """
+    env = {**os.environ, "SITL_AOT": "1" if kernels == "aot" else "0"}
+    with tempfile.TemporaryDirectory() as tmp:
+        command = [sys.executable, "-m", "sitl.cli", "fly", "--mission", str(DEFAULT_MISSION)]
+        command += ["--speed", "max", "--summary", str(Path(tmp) / "summary.json")]
+        child = subprocess.Popen(
+            command, cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE
+        )
+        _, status, usage = os.wait4(child.pid, 0)
+        if status != 0:
+            raise RuntimeError(f"sitl fly failed: {child.stderr.read().decode()[-2000:]}")
+    return usage.ru_maxrss / KB_PER_MB
 
 
 def by_module(stats: pstats.Stats) -> list[tuple[str, float]]:
@@ -161,19 +167,16 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--profile", action="store_true")
     parser.add_argument("--no-memory", action="store_true", help="skip the RSS child")
-    parser.add_argument("--child-fly", type=float, help=argparse.SUPPRESS)
     args = parser.parse_args()
-    if args.child_fly is not None:
-        fly(args.child_fly, use_truth=False)
-        return
     console = Console(width=None if sys.stdout.isatty() else WIDE_COLUMNS)
     with console.status("compiling (or loading) the kernels"):
         fly(2.0, use_truth=False)  # every kernel compiled before anything is timed
         fly(2.0, use_truth=True)
-    rss = None
-    if not args.no_memory:  # (the only child: after the kernels are in the disk cache)
-        with console.status(f"a child flying {MEMORY_FLIGHT_S:.0f} s for its peak RSS"):
-            rss = peak_rss_mb(MEMORY_FLIGHT_S)
+    rss: dict[str, float] = {}
+    if not args.no_memory:  # (after the kernels are in numba's disk cache)
+        for kernels in ("aot", "jit"):
+            with console.status(f"sitl fly on the {kernels} kernels, for its peak RSS"):
+                rss[kernels] = peak_rss_mb(kernels)
     steps = round(args.seconds / SITL_DT_S)
     names = ("sensors + estimator", "ground truth", "JSBSim")
     walls: dict[str, list[float]] = {name: [] for name in names}
@@ -226,11 +229,12 @@ def main() -> None:
         f"the target is {1e6 * SITL_DT_S / TARGET_REAL_TIME:.1f} us); "
         f"mission items reached: {list(result.summary.reached)}"
     )
-    if rss is not None:
+    if rss:
+        aot = rss["aot"]
         console.print(
-            f"peak RSS of a child flying {MEMORY_FLIGHT_S:.0f} s of the default mission: "
-            f"{rss:.0f} MB (target {TARGET_RSS_MB:.0f} MB: "
-            f"{'met' if rss <= TARGET_RSS_MB else 'not met'})"
+            f"peak RSS of sitl fly flying the default mission: {aot:.0f} MB "
+            f"(target {TARGET_RSS_MB:.0f} MB: {'met' if aot <= TARGET_RSS_MB else 'not met'}; "
+            f"{jit.describe()}); on numba's JIT (SITL_AOT=0): {rss['jit']:.0f} MB"
         )
     if args.profile:
         profile(console, min(args.seconds, 120.0))
