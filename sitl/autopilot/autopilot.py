@@ -104,6 +104,11 @@ STICK_MODES = frozenset({Mode.MANUAL, Mode.STABILIZE, Mode.FBWA})
 NAV_TIME_TOLERANCE_S = 1e-9
 # The modes the altitude floor and the GPS-loss hold guard.
 FLOOR_MODES = frozenset({Mode.AUTO, Mode.RTL, Mode.LOITER, Mode.GUIDED})
+# (module-level names for the update's hot path: a global look-up, not two attributes)
+_atan, _atan2, _cos, _hypot = math.atan, math.atan2, math.cos, math.hypot
+_LAND = NavKind.LAND
+# A named tuple built from a tuple of all its fields, at half the cost of calling the class.
+_new_tuple = tuple.__new__
 
 
 @dataclass(frozen=True)
@@ -202,6 +207,9 @@ class Autopilot:
         self._nav_forced = True
         self._nav_target: NavTarget | None = None
         self._nav_guide: tuple[NavTarget, GuidanceOutput] | None = None
+        # control.fused_params of these params (packed again when the params are replaced)
+        self._fused_params_of = params
+        self._fused_params = control.fused_params(params)
         if home is not None:
             self._make_executor(home)
 
@@ -318,12 +326,19 @@ class Autopilot:
             self.home = LocalFrame(estimate.lat_deg, estimate.lon_deg, estimate.alt_msl_m)
             self._make_executor(self.home)
             self.events.append(AutopilotEvent(now, "home", "home set at the first estimate"))
-        frame = self.executor.frame if self.executor is not None else self.home
+        executor = self.executor
+        frame = executor.frame if executor is not None else self.home
         self.home = frame
-        position = self._position(estimate, frame)
+        # (``_position`` inlined: the same arithmetic)
+        north, east = frame.to_ne(estimate.lat_deg, estimate.lon_deg)
+        vn, ve, _ = estimate.velocity_ned_mps
+        course = _atan2(ve, vn) if _hypot(vn, ve) > 1.0 else estimate.heading_rad
+        alt_rel = estimate.alt_msl_m - frame.alt_msl_m
+        position = _new_tuple(NavPosition, (north, east, alt_rel, course))
         self._last_position = position
         self._last_estimate = estimate
-        in_air = position.alt_rel_m > IN_AIR_HEIGHT_M or estimate.airspeed_mps > p.min_airspeed_mps
+        airspeed = estimate.airspeed_mps
+        in_air = alt_rel > IN_AIR_HEIGHT_M or airspeed > p.min_airspeed_mps
         if not self.armed:
             # disarmed: nothing moves, the mission waits (modes may still change)
             if self._pending_mode is not None:
@@ -347,7 +362,10 @@ class Autopilot:
         if self._pending_mode is not None:
             mode, self._pending_mode = self._pending_mode, None
             self._enter(mode, now, "start" if self.status is None else "commanded", position)
-        navigate = self._navigation_due(now)
+        # the navigation runs in this update at nav_rate_hz, or when forced: the first
+        # update, and after a mode change or a command that changes the mission, the
+        # home or the guided point (``_nav_forced``)
+        navigate = self._nav_forced or now + NAV_TIME_TOLERANCE_S >= self._next_nav_s
         if navigate:
             self._next_nav_s = (
                 math.floor((now + NAV_TIME_TOLERANCE_S) * p.nav_rate_hz) + 1.0
@@ -359,8 +377,77 @@ class Autopilot:
             target = self._nav_target
 
         phase: str | None = None
-        if self._takeoff is not None:
-            out = takeoff_step(self._takeoff, estimate, position, self._attitude, p, dt_s)
+        takeoff = self._takeoff
+        if takeoff is None and target is not None and target.kind is not _LAND:
+            # the common case: a target flown by L1 (or the GPS-loss hold) and TECS
+            failsafes = self.failsafes
+            if failsafes.gps_hold is None:  # (not failsafes.holding_gps)
+                self._hold_roll_rad = self._hold_heading_rad = None
+                held = self._nav_guide
+                if navigate or held is None or held[0] is not target:
+                    held = self._nav_guide = (target, self._guide(target, estimate, position))
+                guide = held[1]  # (the lateral acceleration held between navigations)
+                # (control.bank_for_lateral_accel_rad inlined: the same arithmetic)
+                bank = _atan(
+                    guide.lateral_accel_mps2 * _cos(estimate.pitch_rad) / STANDARD_GRAVITY_MPS2
+                )
+                limit = p.max_bank_rad
+                bank = -limit if -limit > bank else bank
+                bank = limit if limit < bank else bank
+                alt_cmd = target.alt_rel_m
+            else:
+                guide, bank, alt_cmd = self._gps_hold(estimate, dt_s)
+                phase = "gps-hold"
+                self._nav_guide = None  # (L1 afresh after the hold)
+            # (``_airspeed_cmd`` inlined)
+            speed_cmd = self._airspeed_override_mps
+            if speed_cmd is None:
+                executor = self.executor
+                speed_cmd = executor.airspeed_cmd_mps if executor is not None else None
+                if speed_cmd is None:
+                    speed_cmd = p.cruise_airspeed_mps
+            if p.min_alt_rel_m > 0.0 and self.mode in FLOOR_MODES:
+                # no altitude below the floor is asked for; below it, climb first
+                alt_cmd = max(alt_cmd, p.min_alt_rel_m + p.min_alt_margin_m)
+                if failsafes.below_floor:
+                    bank = 0.0
+                    phase = "floor"
+            if self._fused_params_of is not p:  # (new params: packed again)
+                self._fused_params = control.fused_params(p)
+                self._fused_params_of = p
+            # control.tecs_step, then control.attitude_step on its pitch and throttle
+            tecs_out, self._tecs, controls, self._attitude = control.tecs_attitude_step(
+                alt_cmd,
+                speed_cmd,
+                alt_rel,
+                bank,
+                estimate,
+                self._tecs,
+                self._attitude,
+                self._fused_params,
+                dt_s,
+            )
+            pitch = tecs_out[0]  # (.pitch_rad)
+            self.status = _new_tuple(
+                AutopilotStatus,
+                (
+                    now,
+                    self.mode,
+                    target,
+                    guide,
+                    bank,
+                    pitch,
+                    alt_cmd,
+                    speed_cmd,
+                    tecs_out,
+                    controls,
+                    in_air,
+                    phase,
+                ),
+            )
+            return controls
+        if takeoff is not None:
+            out = takeoff_step(takeoff, estimate, position, self._attitude, p, dt_s)
             self._attitude = out.attitude
             self._takeoff = out.state
             self._field_alt_rel_m = out.state.ground_alt_rel_m  # the runway, as measured
@@ -379,37 +466,9 @@ class Autopilot:
             controls, guide, bank, pitch, alt_cmd, speed_cmd, tecs_out, phase = self._land(
                 target, estimate, position, dt_s
             )
-        elif target is None:  # stick modes
+        else:  # stick modes (no target)
             controls, tecs_out, bank, pitch = self._stick_controls(estimate, dt_s)
             guide, alt_cmd, speed_cmd = None, position.alt_rel_m, estimate.airspeed_mps
-        else:
-            if not self.failsafes.holding_gps:
-                self._hold_roll_rad = self._hold_heading_rad = None
-            if self.failsafes.holding_gps:
-                guide, bank, alt_cmd = self._gps_hold(estimate, dt_s)
-                phase = "gps-hold"
-                self._nav_guide = None  # (L1 afresh after the hold)
-            else:
-                held = self._nav_guide
-                if navigate or held is None or held[0] is not target:
-                    held = self._nav_guide = (target, self._guide(target, estimate, position))
-                guide = held[1]  # (the lateral acceleration held between navigations)
-                bank = control.bank_for_lateral_accel_rad(guide.lateral_accel_mps2, estimate, p)
-                alt_cmd = target.alt_rel_m
-            speed_cmd = self._airspeed_cmd()
-            if p.min_alt_rel_m > 0.0 and self.mode in FLOOR_MODES:
-                # no altitude below the floor is asked for; below it, climb first
-                alt_cmd = max(alt_cmd, p.min_alt_rel_m + p.min_alt_margin_m)
-                if self.failsafes.below_floor:
-                    bank = 0.0
-                    phase = "floor"
-            tecs_out, self._tecs = control.tecs_step(
-                alt_cmd, speed_cmd, position.alt_rel_m, estimate, self._tecs, p, dt_s
-            )
-            pitch = tecs_out.pitch_rad
-            controls, self._attitude = control.attitude_step(
-                bank, pitch, tecs_out.throttle, estimate, self._attitude, p, dt_s
-            )
         self.status = AutopilotStatus(
             now,
             self.mode,
@@ -427,14 +486,6 @@ class Autopilot:
         return controls
 
     # --- navigation, at its own rate
-    def _navigation_due(self, now: float) -> bool:
-        """True when the navigation runs in this update: at nav_rate_hz, or when forced.
-
-        Forced: the first update, and after a mode change or a command that changes
-        the mission, the home or the guided point (``_nav_forced``).
-        """
-        return self._nav_forced or now + NAV_TIME_TOLERANCE_S >= self._next_nav_s
-
     def _navigate(
         self, estimate: Estimate, position: NavPosition, in_air: bool
     ) -> NavTarget | None:

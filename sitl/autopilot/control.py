@@ -29,14 +29,20 @@ else x`` is ``max(x, low)`` to the bit, NaN and signed zeros included), the stat
 and outputs small named tuples instead of dataclasses to ``replace``. The arithmetic
 is the same expression for expression, so the results are bit for bit those of the
 readable helpers ``_clip`` and ``_integrate`` (tests/test_autopilot_control.py).
+The autopilot's update flies the two in one compiled call, ``tecs_attitude_step``
+(their arithmetic again, expression for expression, the transcendental terms
+evaluated in Python: the same bits, tests/test_loop_fast_paths.py).
 """
 
 import math
 from typing import NamedTuple
 
+import numpy as np
+
 from sitl.autopilot.estimator import Estimate
 from sitl.autopilot.params import AutopilotParams
 from sitl.constants import STANDARD_GRAVITY_MPS2
+from sitl.jit import kernel
 from sitl.state import Controls
 
 # Below this airspeed [m/s] the loops use it instead (1/V terms stay finite on the ground).
@@ -46,6 +52,25 @@ MAX_COMPENSATED_BANK_RAD = math.radians(60.0)
 _MIN_COMPENSATED_BANK_RAD = -MAX_COMPENSATED_BANK_RAD
 # A named tuple built from a tuple of all its fields, at half the cost of calling the class.
 _new_tuple = tuple.__new__
+_new_object = object.__new__
+_cos, _tan = math.cos, math.tan
+
+
+def _controls(aileron: float, elevator: float, rudder: float, throttle: float) -> Controls:
+    """``Controls(aileron, elevator, rudder, throttle)`` (brake 0), at a third of the cost.
+
+    The frozen dataclass's ``__init__`` sets each field through ``object.__setattr__``;
+    this fills the new instance's ``__dict__`` directly: an equal object (==, hash,
+    repr, astuple, pickle), built at the control rate (tests/test_loop_fast_paths.py).
+    """
+    controls = _new_object(Controls)
+    fields = controls.__dict__
+    fields["aileron"] = aileron
+    fields["elevator"] = elevator
+    fields["rudder"] = rudder
+    fields["throttle"] = throttle
+    fields["brake"] = 0.0
+    return controls
 
 
 def _clip(value: float, low: float, high: float) -> float:
@@ -394,5 +419,283 @@ def attitude_step(
     rudder = 1.0 if rudder > 1.0 else rudder
     low, high = p.throttle_min, p.throttle_max
     throttle = low if low > throttle else throttle
-    controls = Controls(aileron, elevator, rudder, high if high < throttle else throttle)
+    controls = _controls(aileron, elevator, rudder, high if high < throttle else throttle)
     return controls, _new_tuple(AttitudeState, (roll_integrator, pitch_integrator))
+
+
+# The params ``tecs_attitude_step`` reads, in the order of its array (``fused_params``).
+FUSED_PARAMS = (
+    "tecs_speed_filter_radps",
+    "tecs_height_time_constant_s",
+    "tecs_max_sink_rate_mps",
+    "tecs_max_climb_rate_mps",
+    "min_airspeed_mps",
+    "max_airspeed_mps",
+    "tecs_speed_time_constant_s",
+    "tecs_max_accel_mps2",
+    "throttle_min",
+    "throttle_max",
+    "trim_throttle",
+    "tecs_throttle_ff",
+    "tecs_throttle_kp",
+    "tecs_turn_throttle_ff",
+    "tecs_throttle_ki",
+    "tecs_speed_weight",
+    "tecs_pitch_damping",
+    "pitch_min_rad",
+    "pitch_max_rad",
+    "tecs_pitch_ki",
+    "roll_kp",
+    "roll_kd",
+    "roll_ki",
+    "roll_integrator_max",
+    "trim_elevator",
+    "pitch_kp",
+    "pitch_kd",
+    "pitch_turn_ff",
+    "pitch_ki",
+    "pitch_integrator_max",
+    "yaw_damper_kd",
+    "rudder_aileron_ff",
+)
+(
+    _P_SPEED_FILTER,
+    _P_HEIGHT_TC,
+    _P_MAX_SINK,
+    _P_MAX_CLIMB,
+    _P_MIN_AIRSPEED,
+    _P_MAX_AIRSPEED,
+    _P_SPEED_TC,
+    _P_MAX_ACCEL,
+    _P_THROTTLE_MIN,
+    _P_THROTTLE_MAX,
+    _P_TRIM_THROTTLE,
+    _P_THROTTLE_FF,
+    _P_THROTTLE_KP,
+    _P_TURN_THROTTLE_FF,
+    _P_THROTTLE_KI,
+    _P_SPEED_WEIGHT,
+    _P_PITCH_DAMPING,
+    _P_PITCH_MIN,
+    _P_PITCH_MAX,
+    _P_TECS_PITCH_KI,
+    _P_ROLL_KP,
+    _P_ROLL_KD,
+    _P_ROLL_KI,
+    _P_ROLL_INTEGRATOR_MAX,
+    _P_TRIM_ELEVATOR,
+    _P_PITCH_KP,
+    _P_PITCH_KD,
+    _P_PITCH_TURN_FF,
+    _P_PITCH_KI,
+    _P_PITCH_INTEGRATOR_MAX,
+    _P_YAW_DAMPER_KD,
+    _P_RUDDER_AILERON_FF,
+) = range(len(FUSED_PARAMS))
+
+
+def fused_params(params: AutopilotParams) -> np.ndarray:
+    """The params ``tecs_attitude_step`` reads (FUSED_PARAMS), as one float array."""
+    return np.array([float(getattr(params, name)) for name in FUSED_PARAMS])
+
+
+def tecs_attitude_step(
+    alt_cmd_m: float,
+    airspeed_cmd_mps: float,
+    alt_m: float,
+    bank_cmd_rad: float,
+    estimate: Estimate,
+    tecs_state: TecsState,
+    attitude_state: AttitudeState,
+    packed_params: np.ndarray,
+    dt_s: float,
+) -> tuple[TecsOutput, TecsState, Controls, AttitudeState]:
+    """``tecs_step`` then ``attitude_step`` on its pitch and throttle, in one kernel call.
+
+    ``packed_params``: ``fused_params`` of the params. The same bits as the two
+    Python steps (tests/test_loop_fast_paths.py): the kernel does their additions,
+    products, quotients and comparisons in their order, and the transcendental
+    terms (the cos, tan and the square of the compensated bank, the cos of the
+    pitch) are evaluated here in Python, as the steps do, and passed in.
+    """
+    _, _, roll, pitch, _, rates, _, _, _, _, _, velocity, airspeed, _, _ = estimate
+    bank = _MIN_COMPENSATED_BANK_RAD if roll < _MIN_COMPENSATED_BANK_RAD else roll
+    bank = MAX_COMPENSATED_BANK_RAD if bank > MAX_COMPENSATED_BANK_RAD else bank
+    cos_bank = _cos(bank)
+    turn = 1.0 / cos_bank**2 - 1.0  # (CPython's pow: not always x * x to the bit)
+    throttle_integrator, pitch_integrator, v_f, v_rate = tecs_state
+    started = pitch_integrator is not None
+    tecs, state, surfaces, attitude = _tecs_attitude_kernel(
+        packed_params,
+        alt_cmd_m,
+        airspeed_cmd_mps,
+        alt_m,
+        bank_cmd_rad,
+        airspeed,
+        -velocity[2],
+        roll,
+        pitch,
+        rates,
+        throttle_integrator,
+        pitch_integrator if started else 0.0,
+        started,
+        airspeed if v_f is None else v_f,
+        v_rate,
+        attitude_state[0],
+        attitude_state[1],
+        turn,
+        cos_bank,
+        _tan(bank),
+        _cos(pitch),
+        dt_s,
+    )
+    aileron, elevator, rudder, throttle = surfaces
+    return (
+        _new_tuple(TecsOutput, tecs),
+        _new_tuple(TecsState, state),
+        _controls(aileron, elevator, rudder, throttle),
+        _new_tuple(AttitudeState, attitude),
+    )
+
+
+@kernel
+def _tecs_attitude_kernel(
+    P: np.ndarray,
+    alt_cmd_m: float,
+    airspeed_cmd_mps: float,
+    alt_m: float,
+    bank_cmd_rad: float,
+    airspeed: float,
+    climb_rate: float,
+    roll: float,
+    pitch: float,
+    rates: tuple[float, float, float],
+    throttle_integrator: float,
+    pitch_integrator: float,
+    pitch_integrator_started: bool,
+    v_f: float,
+    v_rate: float,
+    roll_integrator: float,
+    elevator_integrator: float,
+    turn: float,
+    cos_bank: float,
+    tan_bank: float,
+    cos_pitch: float,
+    dt_s: float,
+) -> tuple[
+    tuple[float, float, float, float, float, float],
+    tuple[float, float, float, float],
+    tuple[float, float, float, float],
+    tuple[float, float],
+]:
+    """``tecs_step`` and ``attitude_step``'s arithmetic, expression for expression.
+
+    ``rates``: the body rates p, q, r [rad/s]. Returns the TecsOutput's six fields,
+    the TecsState's four, the aileron, elevator, rudder and throttle, and the
+    AttitudeState's two.
+    """
+    g = STANDARD_GRAVITY_MPS2
+    p_radps, q_radps, r_radps = rates
+    # --- tecs_step
+    w = P[_P_SPEED_FILTER]
+    residual = airspeed - v_f
+    v_f += (v_rate + 2.0 * w * residual) * dt_s
+    v_rate += w * w * residual * dt_s
+    speed = MIN_CONTROL_AIRSPEED_MPS if v_f < MIN_CONTROL_AIRSPEED_MPS else v_f
+    climb_dem = (alt_cmd_m - alt_m) / P[_P_HEIGHT_TC]
+    low = -P[_P_MAX_SINK]
+    climb_dem = low if low > climb_dem else climb_dem
+    high = P[_P_MAX_CLIMB]
+    climb_dem = high if high < climb_dem else climb_dem
+    min_airspeed = P[_P_MIN_AIRSPEED]
+    speed_cmd = min_airspeed if min_airspeed > airspeed_cmd_mps else airspeed_cmd_mps
+    high = P[_P_MAX_AIRSPEED]
+    speed_cmd = high if high < speed_cmd else speed_cmd
+    accel_dem = (speed_cmd - v_f) / P[_P_SPEED_TC]
+    high = P[_P_MAX_ACCEL]
+    low = -high
+    accel_dem = low if low > accel_dem else accel_dem
+    accel_dem = high if high < accel_dem else accel_dem
+    spe_rate_dem, ske_rate_dem = g * climb_dem, speed * accel_dem
+    spe_rate, ske_rate = g * climb_rate, speed * v_rate
+    ste_rate_dem = spe_rate_dem + ske_rate_dem
+    ste_rate_error = ste_rate_dem - (spe_rate + ske_rate)
+    low, high = P[_P_THROTTLE_MIN], P[_P_THROTTLE_MAX]
+    underspeed = airspeed < min_airspeed
+    if underspeed:
+        raw_throttle = high
+    else:
+        raw_throttle = (
+            P[_P_TRIM_THROTTLE]
+            + P[_P_THROTTLE_FF] * ste_rate_dem
+            + P[_P_THROTTLE_KP] * ste_rate_error
+            + throttle_integrator
+            + P[_P_TURN_THROTTLE_FF] * turn
+        )
+    throttle = low if low > raw_throttle else raw_throttle
+    throttle = high if high < throttle else throttle
+    increment = P[_P_THROTTLE_KI] * ste_rate_error * dt_s
+    if not (
+        (raw_throttle >= high and increment > 0.0) or (raw_throttle <= low and increment < 0.0)
+    ):
+        throttle_integrator += increment
+        throttle_integrator = -1.0 if throttle_integrator < -1.0 else throttle_integrator
+        throttle_integrator = 1.0 if throttle_integrator > 1.0 else throttle_integrator
+    weight = 2.0 if underspeed else P[_P_SPEED_WEIGHT]
+    seb_rate_dem = spe_rate_dem * (2.0 - weight) - ske_rate_dem * weight
+    seb_rate = spe_rate * (2.0 - weight) - ske_rate * weight
+    seb_rate_error = seb_rate_dem - seb_rate
+    gain = 1.0 / (g * speed)
+    if not pitch_integrator_started:
+        pitch_integrator = pitch - gain * seb_rate_dem
+    raw_pitch = pitch_integrator + gain * (seb_rate_dem + P[_P_PITCH_DAMPING] * seb_rate_error)
+    low, high = P[_P_PITCH_MIN], P[_P_PITCH_MAX]
+    pitch_cmd = low if low > raw_pitch else raw_pitch
+    pitch_cmd = high if high < pitch_cmd else pitch_cmd
+    increment = P[_P_TECS_PITCH_KI] * gain * seb_rate_error * dt_s
+    if not ((raw_pitch >= high and increment > 0.0) or (raw_pitch <= low and increment < 0.0)):
+        limit = high - low
+        pitch_integrator += increment
+        pitch_integrator = -limit if -limit > pitch_integrator else pitch_integrator
+        pitch_integrator = limit if limit < pitch_integrator else pitch_integrator
+    # --- attitude_step(bank_cmd, pitch_cmd, throttle)
+    error = bank_cmd_rad - roll
+    raw = P[_P_ROLL_KP] * error + roll_integrator - P[_P_ROLL_KD] * p_radps
+    aileron = -1.0 if raw < -1.0 else raw
+    aileron = 1.0 if aileron > 1.0 else aileron
+    increment = P[_P_ROLL_KI] * error * dt_s
+    if not ((raw >= 1.0 and increment > 0.0) or (raw <= -1.0 and increment < 0.0)):
+        limit = P[_P_ROLL_INTEGRATOR_MAX]
+        roll_integrator += increment
+        roll_integrator = -limit if -limit > roll_integrator else roll_integrator
+        roll_integrator = limit if limit < roll_integrator else roll_integrator
+    error = pitch_cmd - pitch
+    raw = (
+        P[_P_TRIM_ELEVATOR]
+        + P[_P_PITCH_KP] * error
+        + elevator_integrator
+        - P[_P_PITCH_KD] * q_radps
+        + P[_P_PITCH_TURN_FF] * (1.0 / cos_bank - 1.0)
+    )
+    elevator = -1.0 if raw < -1.0 else raw
+    elevator = 1.0 if elevator > 1.0 else elevator
+    increment = P[_P_PITCH_KI] * error * dt_s
+    if not ((raw >= 1.0 and increment > 0.0) or (raw <= -1.0 and increment < 0.0)):
+        limit = P[_P_PITCH_INTEGRATOR_MAX]
+        elevator_integrator += increment
+        elevator_integrator = -limit if -limit > elevator_integrator else elevator_integrator
+        elevator_integrator = limit if limit < elevator_integrator else elevator_integrator
+    speed = MIN_CONTROL_AIRSPEED_MPS if airspeed < MIN_CONTROL_AIRSPEED_MPS else airspeed
+    coordinated = g * tan_bank * cos_pitch / speed
+    rudder = -P[_P_YAW_DAMPER_KD] * (r_radps - coordinated) + P[_P_RUDDER_AILERON_FF] * aileron
+    rudder = -1.0 if rudder < -1.0 else rudder
+    rudder = 1.0 if rudder > 1.0 else rudder
+    low, high = P[_P_THROTTLE_MIN], P[_P_THROTTLE_MAX]
+    flown = low if low > throttle else throttle
+    flown = high if high < flown else flown
+    return (
+        (pitch_cmd, throttle, climb_dem, accel_dem, ste_rate_error, seb_rate_error),
+        (throttle_integrator, pitch_integrator, v_f, v_rate),
+        (aileron, elevator, rudder, flown),
+        (roll_integrator, elevator_integrator),
+    )

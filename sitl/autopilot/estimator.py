@@ -198,6 +198,7 @@ class EstimatorConfig:
             "dead_reckoning_time_constant_s",
             "wind_time_constant_s",
             "air_direction_time_constant_s",
+            "gps_acceleration_window_s",  # (a window of 0 s divided by zero at the first fix)
         ):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)!r}")
@@ -270,14 +271,14 @@ class Estimate(NamedTuple):
     ) -> "Estimate":
         """A known state as an Estimate (body -> NED quaternion w x y z, SI units)."""
         home = home_lat_lon_deg or (lat_deg, lon_deg)
-        roll, pitch, heading = frames.quaternion_to_euler(*quaternion)
+        roll, pitch, heading = _euler_wrapped(*quaternion)  # (heading in [-pi, pi))
         north, east = geodetic_to_north_east(lat_deg, lon_deg, home, alt_msl_m)
         return cls(
             time_s=time_s,
             quaternion=quaternion,
             roll_rad=roll,
             pitch_rad=pitch,
-            heading_rad=frames.wrap_pi(heading),
+            heading_rad=heading,
             rates_body_radps=rates_body_radps,
             lat_deg=lat_deg,
             lon_deg=lon_deg,
@@ -298,12 +299,25 @@ def geodetic_to_north_east(
 
     The inverse of the GPS's ``ned_offset_to_geodetic``: WGS-84 radii at the home.
     """
+    global _home_radii
     lat0, lon0 = home
-    meridian, prime = radii_m(EARTH_WGS84, math.radians(lat0))
+    memo = _home_radii  # (the home's latitude is the same call after call: kept)
+    if memo[0] == lat0:
+        _, meridian, prime, cos_lat0 = memo
+    else:
+        meridian, prime = radii_m(EARTH_WGS84, math.radians(lat0))
+        cos_lat0 = math.cos(math.radians(lat0))
+        _home_radii = (lat0, meridian, prime, cos_lat0)
     dlon = (lon_deg - lon0 + 180.0) % 360.0 - 180.0
     north = math.radians(lat_deg - lat0) * (meridian + alt_m)
-    east = math.radians(dlon) * (prime + alt_m) * math.cos(math.radians(lat0))
+    east = math.radians(dlon) * (prime + alt_m) * cos_lat0
     return north, east
+
+
+# The last home latitude [deg] of geodetic_to_north_east, its WGS-84 meridian and
+# prime-vertical radii [m] and the cosine of the latitude (one entry: a new home
+# replaces it; NaN never matches).
+_home_radii: tuple[float, float, float, float] = (math.nan, 0.0, 0.0, 1.0)
 
 
 def pressure_altitude_m(pressure_pa: float) -> float:
@@ -316,6 +330,9 @@ def pressure_altitude_m(pressure_pa: float) -> float:
     )
     return ISA_EARTH_RADIUS_M * geopotential / (ISA_EARTH_RADIUS_M - geopotential)
 
+
+# (the same arithmetic compiled, for the barometer handler's kernel)
+_pressure_altitude_m = kernel(pressure_altitude_m)
 
 # What mahony_step is given (bits of its ``inputs``)
 MAHONY_ACCEL = 1  # an accelerometer sample (else no gravity reference, no propagation)
@@ -536,9 +553,20 @@ class Estimator:
             time_s = reading.time_s
             if time_s > self._time:
                 self._time = time_s
-            handler = handlers.get(type(reading))
+            kind = type(reading)
+            if kind is AccelReading:  # (``_on_accel`` inlined)
+                self._accel = reading.specific_force_body_mps2
+                if not self._aligned and self._mag is not None:
+                    self._align()
+                continue
+            if kind is MagReading:  # (``_on_mag`` inlined)
+                self._mag = reading.field_body_gauss
+                if not self._aligned and self._accel is not None:
+                    self._align()
+                continue
+            handler = handlers.get(kind)
             if handler is None:
-                handler = _handler_for(type(reading))
+                handler = _handler_for(kind)
             if handler is not None:
                 handler(self, reading)
 
@@ -625,7 +653,7 @@ class Estimator:
 
     def _dead_reckon(self, q: Quaternion, dt: float) -> None:
         """Pull the horizontal velocity toward air velocity + wind (no GPS) over dt [s]."""
-        air_n, air_e = self._air_velocity_ne(frames.quaternion_to_dcm(*q))
+        air_n, air_e = _air_velocity(q, self._air_direction_body, self._tas)  # (one kernel)
         gain = min(dt / self.config.dead_reckoning_time_constant_s, 1.0)
         self._north.velocity += gain * (air_n + self._wind_ne[0] - self._north.velocity)
         self._east.velocity += gain * (air_e + self._wind_ne[1] - self._east.velocity)
@@ -652,13 +680,12 @@ class Estimator:
         (t0, v0), (t1, v1) = self._gps_velocities[0], self._gps_velocities[-1]
         if not c.gps_acceleration_compensation or t1 - t0 < 0.5 * c.gps_acceleration_window_s:
             return
-        s0, s1 = self._force_integral_at(t0), self._force_integral_at(t1)
-        if s0 is None or s1 is None:
+        # (the integral at t0 and t1, ``_force_integral_at``, and the difference: one kernel)
+        history = self._force_history
+        found, gravity = _gps_gravity(history.rows, history.span, t0, t1, v0, v1)
+        if not found:
             return
-        span = t1 - t0
-        self._gps_gravity_ned = tuple(  # type: ignore[assignment]
-            ((b - a) - (y - x)) / span for a, b, x, y in zip(v0, v1, s0, s1, strict=True)
-        )
+        self._gps_gravity_ned = gravity
         self._gps_gravity_time = fix_time_s
 
     def _air_velocity_ne(self, dcm: tuple[float, ...]) -> tuple[float, float]:
@@ -678,20 +705,14 @@ class Estimator:
         ends in the slow NE term.
         """
         c = self.config
-        dcm = frames.quaternion_to_dcm(*self._q)
-        air_n, air_e = self._air_velocity_ne(dcm)
-        vn, ve, vd = velocity_ned
-        gain = min(dt / c.wind_time_constant_s, 1.0)
-        wn, we = self._wind_ne
-        self._wind_ne = (wn + gain * (vn - air_n - wn), we + gain * (ve - air_e - we))
-        u, v, w = _rotate_back(dcm, (vn - self._wind_ne[0], ve - self._wind_ne[1], vd))
-        k = min(dt / c.air_direction_time_constant_s, 1.0)
-        du, dv, dw = self._air_direction_body
-        tas = self._tas
-        self._air_direction_body = (
-            du + k * (u / tas - du),
-            dv + k * (v / tas - dv),
-            dw + k * (w / tas - dw),
+        self._wind_ne, self._air_direction_body = _air_data_step(  # (one kernel)
+            self._q,
+            self._air_direction_body,
+            self._tas,
+            self._wind_ne,
+            velocity_ned,
+            min(dt / c.wind_time_constant_s, 1.0),
+            min(dt / c.air_direction_time_constant_s, 1.0),
         )
 
     def _on_baro(self, reading: BaroReading) -> None:
@@ -700,24 +721,27 @@ class Estimator:
         last, self._last_baro_time = self._last_baro_time, reading.time_s
         if self._baro_offset_m is None:
             return  # no GPS reference yet
-        altitude = pressure_altitude_m(reading.pressure_pa) + self._baro_offset_m
         if not self._alt_initialised:
+            altitude = pressure_altitude_m(reading.pressure_pa) + self._baro_offset_m
             self._down.position = -altitude
             self._alt_initialised = True
             return
         dt = reading.time_s - last if last is not None else 0.0
-        if dt > 0.0:
-            self._down.correct_position(-altitude, dt)
+        if dt > 0.0:  # (the altitude and the correction of the down axis: one kernel)
+            down = self._down
+            _correct_baro(
+                self._nav, reading.pressure_pa, self._baro_offset_m, dt, down.k1, down.k2, down.k3
+            )
 
     def _on_airspeed(self, reading: AirspeedReading) -> None:
-        """Calibrated airspeed, then true airspeed in the barometer's air."""
-        self._cas = atmosphere.calibrated_airspeed_mps(max(reading.differential_pressure_pa, 0.0))
-        if self._baro is not None:
-            self._tas = atmosphere.true_airspeed_from_calibrated_mps(
-                self._cas, self._baro.temperature_k, self._baro.pressure_pa
+        """Calibrated airspeed, then true airspeed in the barometer's air (one kernel)."""
+        baro = self._baro
+        if baro is not None:
+            self._cas, self._tas = _airspeeds(
+                reading.differential_pressure_pa, True, baro.temperature_k, baro.pressure_pa
             )
         else:
-            self._tas = self._cas
+            self._cas, self._tas = _airspeeds(reading.differential_pressure_pa, False, 0.0, 0.0)
 
     def _on_gps(self, reading: GpsReading) -> None:
         """A 3D fix, moved forward by the latency, corrects the horizontal channels."""
@@ -753,14 +777,21 @@ class Estimator:
                 self._down.velocity = vd
         self._gps_ok = True
         self._update_gps_gravity(reading.time_s, reading.velocity_ned_mps)
-        if dt > 0.0:
-            self._north.correct_position(north, dt)
-            self._east.correct_position(east, dt)
-            gain_dt = c.gps_velocity_gain_per_s * dt
-            an, ae, ad = self._accel_ned  # the fix's velocity, moved forward by L
-            self._north.correct_velocity(vn + an * latency, gain_dt)
-            self._east.correct_velocity(ve + ae * latency, gain_dt)
-            self._down.correct_velocity(vd + ad * latency, gain_dt)
+        if dt > 0.0:  # position, then the fix's velocity moved forward by L: one kernel
+            n_axis, e_axis = self._north, self._east
+            _correct_gps(
+                self._nav,
+                north,
+                east,
+                vn,
+                ve,
+                vd,
+                latency,
+                dt,
+                c.gps_velocity_gain_per_s * dt,
+                (n_axis.k1, n_axis.k2, n_axis.k3),
+                (e_axis.k1, e_axis.k2, e_axis.k3),
+            )
         # the baro's reference to the GPS altitude, slowly (the baro's drift)
         if self._baro is not None:
             offset = altitude - pressure_altitude_m(self._baro.pressure_pa)
@@ -796,8 +827,7 @@ class Estimator:
         """The current estimate (time of the latest reading)."""
         q = self._q
         if self._euler_q is not q:  # (the gyro step gives them with each new attitude)
-            roll, pitch, heading = frames.quaternion_to_euler(*q)
-            self._euler, self._euler_q = (roll, pitch, frames.wrap_pi(heading)), q
+            self._euler, self._euler_q = _euler_wrapped(*q), q
         roll, pitch, heading = self._euler
         nav = self._nav.tolist()
         north, east = nav[NAV_NORTH], nav[NAV_EAST]
@@ -1068,3 +1098,138 @@ def _history_at(
     if i > start and abs(rows[i - 1, 0] - time_s) < abs(rows[i, 0] - time_s):
         i -= 1
     return True, rows[i, 1], rows[i, 2], rows[i, 3]
+
+
+@kernel
+def _gps_gravity(
+    rows: np.ndarray, span: np.ndarray, t0: float, t1: float, v0: Vector, v1: Vector
+) -> tuple[bool, Vector]:
+    """(found, gravity NED [m/s^2]) of GPS velocities v0 at t0 and v1 at t1 [s, m/s].
+
+    The change of velocity less the change of the specific-force integral
+    (``_history_at`` at t0 and t1), over t1 - t0: ``Estimator._update_gps_gravity``'s
+    arithmetic. Not found: either look-up found no row.
+    """
+    found0, x0, x1, x2 = _history_at(rows, span, t0)
+    found1, y0, y1, y2 = _history_at(rows, span, t1)
+    if not (found0 and found1):
+        return False, _ZERO
+    dt = t1 - t0
+    return True, (
+        ((v1[0] - v0[0]) - (y0 - x0)) / dt,
+        ((v1[1] - v0[1]) - (y1 - x1)) / dt,
+        ((v1[2] - v0[2]) - (y2 - x2)) / dt,
+    )
+
+
+@kernel
+def _correct_gps(
+    nav: np.ndarray,
+    north: float,
+    east: float,
+    vn: float,
+    ve: float,
+    vd: float,
+    latency: float,
+    dt: float,
+    gain_dt: float,
+    north_gains: Vector,
+    east_gains: Vector,
+) -> None:
+    """A GPS fix's corrections of ``nav``: position [m] north and east, then velocity [m/s].
+
+    ``_correct_position`` of the north and east axes (their k1, k2, k3) dt [s] after
+    the last fix, then ``_correct_velocity`` of the three axes by ``gain_dt`` toward
+    the fix's velocity moved forward by ``latency`` [s] with the estimated
+    acceleration: ``Estimator._on_gps``'s calls, in its order.
+    """
+    _correct_position(nav, NAV_NORTH, north, dt, north_gains[0], north_gains[1], north_gains[2])
+    _correct_position(nav, NAV_EAST, east, dt, east_gains[0], east_gains[1], east_gains[2])
+    an, ae, ad = nav[NAV_ACCEL], nav[NAV_ACCEL + 1], nav[NAV_ACCEL + 2]
+    _correct_velocity(nav, NAV_NORTH, vn + an * latency, gain_dt)
+    _correct_velocity(nav, NAV_EAST, ve + ae * latency, gain_dt)
+    _correct_velocity(nav, NAV_DOWN, vd + ad * latency, gain_dt)
+
+
+@kernel
+def _correct_baro(
+    nav: np.ndarray,
+    pressure_pa: float,
+    offset_m: float,
+    dt: float,
+    k1: float,
+    k2: float,
+    k3: float,
+) -> None:
+    """The down axis of ``nav`` corrected by a barometer reading dt [s] after the last.
+
+    The altitude: the pressure altitude of ``pressure_pa`` [Pa] plus the GPS
+    reference ``offset_m`` [m]; ``_correct_position`` with the down axis's gains:
+    ``Estimator._on_baro``'s arithmetic.
+    """
+    altitude = _pressure_altitude_m(pressure_pa) + offset_m
+    _correct_position(nav, NAV_DOWN, -altitude, dt, k1, k2, k3)
+
+
+@kernel
+def _euler_wrapped(q0: float, q1: float, q2: float, q3: float) -> Vector:
+    """(roll, pitch, heading wrapped into [-pi, pi)) [rad] of a quaternion, in one call.
+
+    ``frames.quaternion_to_euler`` and ``frames.wrap_pi`` of its heading.
+    """
+    roll, pitch, heading = frames.quaternion_to_euler(q0, q1, q2, q3)
+    return roll, pitch, frames.wrap_pi(heading)
+
+
+@kernel
+def _air_velocity(q: Quaternion, direction_body: Vector, tas: float) -> tuple[float, float]:
+    """Horizontal air velocity, NED [m/s]: ``Estimator._air_velocity_ne`` of attitude q.
+
+    True airspeed [m/s] along the learnt direction ``direction_body`` (body FRD).
+    """
+    d = _rotate(frames.quaternion_to_dcm(q[0], q[1], q[2], q[3]), direction_body)
+    return tas * d[0], tas * d[1]
+
+
+@kernel
+def _air_data_step(
+    q: Quaternion,
+    direction_body: Vector,
+    tas: float,
+    wind_ne: tuple[float, float],
+    velocity_ned: Vector,
+    wind_gain: float,
+    direction_gain: float,
+) -> tuple[tuple[float, float], Vector]:
+    """(wind NE [m/s], air direction in the body): ``Estimator._learn_air_data``'s step.
+
+    The wind low-passed by ``wind_gain`` toward the ground velocity ``velocity_ned``
+    [m/s] less the air velocity (``_air_velocity``), then the direction by
+    ``direction_gain`` toward the air velocity in the body over ``tas`` [m/s].
+    """
+    dcm = frames.quaternion_to_dcm(q[0], q[1], q[2], q[3])
+    d = _rotate(dcm, direction_body)
+    air_n, air_e = tas * d[0], tas * d[1]
+    vn, ve, vd = velocity_ned
+    wn, we = wind_ne
+    wn, we = wn + wind_gain * (vn - air_n - wn), we + wind_gain * (ve - air_e - we)
+    u, v, w = _rotate_back(dcm, (vn - wn, ve - we, vd))
+    du, dv, dw = direction_body
+    k = direction_gain
+    return (wn, we), (du + k * (u / tas - du), dv + k * (v / tas - dv), dw + k * (w / tas - dw))
+
+
+@kernel
+def _airspeeds(
+    differential_pa: float, has_baro: bool, temperature_k: float, pressure_pa: float
+) -> tuple[float, float]:
+    """(calibrated, true) airspeed [m/s] of a differential pressure [Pa].
+
+    Negative pressures read as zero; the true airspeed in the barometer's air (T [K],
+    p [Pa]) when there is one, else the calibrated: ``Estimator._on_airspeed``.
+    """
+    impact = 0.0 if differential_pa < 0.0 else differential_pa  # max(dp, 0.0), to the bit
+    cas = atmosphere.calibrated_airspeed_mps(impact)
+    if not has_baro:
+        return cas, cas
+    return cas, atmosphere.true_airspeed_from_calibrated_mps(cas, temperature_k, pressure_pa)

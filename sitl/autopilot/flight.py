@@ -38,6 +38,7 @@ from sitl.autopilot.estimator import Estimate, Estimator, EstimatorConfig
 from sitl.autopilot.guidance import LocalFrame
 from sitl.autopilot.mission import MissionItem, NavKind, NavTarget
 from sitl.autopilot.params import AutopilotParams, params_for
+from sitl.jit import kernel
 from sitl.outputs import O_ALPHA
 from sitl.simulation import CrashError, NonFiniteStateError
 from sitl.state import Controls
@@ -477,19 +478,22 @@ class FlightLoop:
     def _record(self) -> None:
         # the sensors' truth of this very state, if there is one, saves building another
         # (the row reads position, attitude and airspeed, not the IMU's quantities)
-        truth = self.world.sampled_truth
-        if truth is None or truth.time_s != self.world.time_s:
-            truth = self.truth
-        self._log.extend(
+        world = self.world
+        simulation = world.simulation
+        truth = world.sampled_truth
+        if truth is None or truth.time_s != world.time_s:
+            truth = simulation.truth()
+        active = self.active
+        self._log.fromlist(  # (a list's floats: twice as fast as extend)
             log_row(
                 truth.time_s,
-                self.active,
-                self.autopilot.status if self.active else None,
+                active,
+                self.autopilot.status if active else None,
                 self.controls,
                 self.home,
                 truth,
                 self.estimate,
-                float(self.world.simulation.outputs()[O_ALPHA]),
+                simulation.outputs().item(O_ALPHA),
             )
         )
 
@@ -576,6 +580,19 @@ def fly_mission(
     return loop.result(wall_s=time.perf_counter() - start_wall)
 
 
+@kernel
+def _truth_angles(
+    q0: float, q1: float, q2: float, q3: float, heading_est_rad: float
+) -> tuple[float, float, float, float]:
+    """(roll, pitch, heading, heading error) [rad] of a body -> NED quaternion.
+
+    ``frames.quaternion_to_euler`` and ``frames.wrap_pi(heading_est_rad - heading)``
+    in one call (the log row's; the same compiled arithmetic, the same bits).
+    """
+    roll, pitch, heading = frames.quaternion_to_euler(q0, q1, q2, q3)
+    return roll, pitch, heading, frames.wrap_pi(heading_est_rad - heading)
+
+
 class TruthLike(Protocol):
     """What a log row reads of the truth (sitl.truth.Truth, bridge's HilState)."""
 
@@ -611,18 +628,22 @@ def log_row(
     roll = pitch = heading = attitude_err = heading_err = pos_err = gps_ok = nan
     if home is not None:
         if truth is not None:
+            qt = truth.quaternion
             north, east = home.to_ne(truth.lat_deg, truth.lon_deg)
-            roll, pitch, heading = frames.quaternion_to_euler(*truth.quaternion)
+            # (the Euler angles and the estimate's heading error: one kernel call)
+            roll, pitch, heading, heading_off = _truth_angles(
+                qt[0], qt[1], qt[2], qt[3], 0.0 if estimate is None else estimate.heading_rad
+            )
             alt, tas = truth.alt_msl_m - home.alt_msl_m, truth.true_airspeed_mps
         if estimate is not None:
             north_est, east_est = home.to_ne(estimate.lat_deg, estimate.lon_deg)
             alt_est, tas_est = estimate.alt_msl_m - home.alt_msl_m, estimate.airspeed_mps
             gps_ok = float(estimate.gps_ok)
             if truth is not None:
-                qe, qt = estimate.quaternion, truth.quaternion
+                qe = estimate.quaternion
                 dot = abs(qe[0] * qt[0] + qe[1] * qt[1] + qe[2] * qt[2] + qe[3] * qt[3])
                 attitude_err = 2.0 * math.acos(min(1.0, dot))
-                heading_err = frames.wrap_pi(estimate.heading_rad - heading)
+                heading_err = heading_off  # (wrap_pi(estimate.heading_rad - heading))
                 pos_err = math.dist((north_est, east_est, alt_est), (north, east, alt))
     mode = seq = leg = xtrack = xtrack_true = nu = circle = nan
     alt_cmd = tas_cmd = bank_cmd = pitch_cmd = nan
