@@ -16,7 +16,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
+from pymavlink.dialects.v20 import common as mavlink
 
+from bridge.vehicle_telemetry import landed_state
 from sitl import ground
 from sitl.aircraft import load_aircraft
 from sitl.autopilot.autopilot import Mode
@@ -45,6 +47,7 @@ class RunwayFlight:
     home: LocalFrame
     samples: list[tuple[float, float, float, float, float]]  # t, along, cross, height, speed
     events: list
+    landed_states: list[int]  # EXTENDED_SYS_STATE's landed_state, each change once
 
 
 def runway_start_config(home: LocalFrame, seed: int = SEED, **world) -> WorldConfig:
@@ -56,6 +59,14 @@ def runway_start_config(home: LocalFrame, seed: int = SEED, **world) -> WorldCon
     )
     start = steady_engine(aircraft, environment, rest, Controls())
     return WorldConfig(aircraft=aircraft, environment=environment, start=start, seed=seed, **world)
+
+
+def note_landed_state(loop: FlightLoop, states: list[int]) -> None:
+    """Append EXTENDED_SYS_STATE's landed_state now to ``states`` if it changed."""
+    pilot = loop.autopilot
+    state = landed_state(pilot.in_air, pilot.status.phase if pilot.status is not None else None)
+    if not states or states[-1] != state:
+        states.append(state)
 
 
 def fly_runway_circuit(**world) -> RunwayFlight:
@@ -75,6 +86,7 @@ def fly_runway_circuit(**world) -> RunwayFlight:
         initial_controls=Controls(brake=1.0),
     )
     samples = []
+    landed_states: list[int] = []
     steps_per_sample = 25  # 10 Hz
     while loop.time_s < MAX_FLIGHT_S and loop.step():
         if loop.steps % steps_per_sample == 0:
@@ -89,9 +101,11 @@ def fly_runway_circuit(**world) -> RunwayFlight:
                     math.hypot(*t.velocity_ned_mps[:2]),
                 )
             )
+            note_landed_state(loop, landed_states)
         if loop.active and not loop.autopilot.armed:
             break
-    return RunwayFlight(loop, line, home, samples, list(loop.world.events))
+    note_landed_state(loop, landed_states)  # (disarmed between two samples)
+    return RunwayFlight(loop, line, home, samples, list(loop.world.events), landed_states)
 
 
 @pytest.fixture(scope="module")
@@ -170,3 +184,14 @@ def test_landing_on_the_centreline_with_a_gentle_touchdown(flight):
     assert max_cross < 10.0
     assert stop[4] < 1.0
     assert 300.0 < stop[1] < 2255.0  # past the aiming point, before the far end
+
+
+def test_ground_stations_see_takeoff_in_air_landing_and_on_ground_in_turn(flight):
+    # EXTENDED_SYS_STATE.landed_state, from the autopilot's phases (MAVSDK: in_air)
+    assert flight.landed_states == [
+        mavlink.MAV_LANDED_STATE_ON_GROUND,  # settling, brakes on
+        mavlink.MAV_LANDED_STATE_TAKEOFF,  # the roll and the climb to 150 m
+        mavlink.MAV_LANDED_STATE_IN_AIR,  # the circuit
+        mavlink.MAV_LANDED_STATE_LANDING,  # approach, flare, rollout
+        mavlink.MAV_LANDED_STATE_ON_GROUND,  # stopped, disarmed
+    ]
