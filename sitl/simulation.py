@@ -17,6 +17,7 @@ from sitl.aircraft import AircraftProfile, ModelOptions
 from sitl.environment import Environment
 from sitl.jit import kernel
 from sitl.layout import (
+    A_GEAR_BLOCK,
     E_EARTH,
     E_WIND_D,
     E_WIND_E,
@@ -43,7 +44,17 @@ from sitl.layout import (
 )
 from sitl.outputs import flight_outputs
 from sitl.state import Controls, State
-from sitl.truth import N_SUMS, S_KZ, S_U0, S_V0, S_W0, Truth
+from sitl.truth import (
+    N_SUMS,
+    S_KZ,
+    S_U0,
+    S_V0,
+    S_W0,
+    Truth,
+    TruthFields,
+    interval_truth_fields,
+    truth_fields,
+)
 
 BOOK_DT_S = 0.1  # the book's loop period (MODEL.md)
 SITL_DT_S = 0.004  # 250 Hz, the IMU rate PX4 expects (PROTOCOL.md, IMU_INTEG_RATE)
@@ -128,34 +139,6 @@ STEP_CONTACT = 3  # a ground contact event (touchdown, liftoff or crash) at the 
 
 
 @kernel
-def checked_advance(
-    method: int, x: np.ndarray, u: np.ndarray, a: np.ndarray, e: np.ndarray, dt: float, n: int
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, int, int]:
-    """Up to ``n`` steps with validated, clipped controls.
-
-    Stops early at the first non-finite state (STEP_DEPARTED: the last finite state
-    is returned) or right after the first step with a ground contact event
-    (STEP_CONTACT: the caller reads it with ground.check_contact). Returns (state,
-    the state one step before it, clipped controls, steps taken, STEP_* outcome).
-    A NaN never reaches the physics: non-finite controls return the state untouched.
-    """
-    for i in range(N_CONTROLS):
-        if not math.isfinite(u[i]):
-            return x, x, u, 0, STEP_BAD_CONTROLS
-    clipped = clip_controls(u)
-    for k in range(n):
-        y = advance(method, x, clipped, a, e, dt)
-        for i in range(y.shape[0]):
-            if not math.isfinite(y[i]):
-                return x, x, clipped, k, STEP_DEPARTED
-        code, _, _, _ = ground.contact_check(x, y, a, e)
-        if code != ground.CONTACT_NONE:
-            return y, x, clipped, k + 1, STEP_CONTACT
-        x = y
-    return x, x, clipped, n, STEP_OK
-
-
-@kernel
 def _motion_terms(x: np.ndarray, e: np.ndarray) -> tuple[float, float, float, float, float, float]:
     """(P, Q, R) and the kinematic terms of (U', V', W') at state x: U' = f + these.
 
@@ -169,43 +152,128 @@ def _motion_terms(x: np.ndarray, e: np.ndarray) -> tuple[float, float, float, fl
     return p, q, r, v * r - w * q + c31 * g, w * p - u * r + c32 * g, u * q - v * p + c33 * g
 
 
+# Height [m] above the gear's reach (``gear_reach_m``) over the ground beyond which a
+# step cannot touch it: a point's height is alt - (DCM row 3 . r) - ground, and the
+# row is a unit vector to ~1e-16; a metre is ample.
+CONTACT_CLEARANCE_M = 1.0
+
+
+def gear_reach_m(a: np.ndarray) -> float:
+    """The largest distance [m] from the CG of a gear point (wheel contact or structure).
+
+    No point is lower than the CG by more than this, whatever the attitude: above
+    the ground by more (and CONTACT_CLEARANCE_M), ground.contact_check finds nothing.
+    """
+    n_structure = int(a[A_GEAR_BLOCK + ground.G_N_STRUCTURE])
+    wheels = [
+        A_GEAR_BLOCK + ground.G_WHEELS + i * ground.WHEEL_SIZE for i in range(ground.N_WHEELS)
+    ]
+    points = [A_GEAR_BLOCK + ground.G_STRUCTURE + j * ground.POINT_SIZE for j in range(n_structure)]
+    return max((math.hypot(a[k], a[k + 1], a[k + 2]) for k in wheels + points), default=0.0)
+
+
 @kernel
-def integrating_advance(
+def checked_advance(
     method: int,
     x: np.ndarray,
+    x_before: np.ndarray,
+    given: np.ndarray,
     u: np.ndarray,
     a: np.ndarray,
     e: np.ndarray,
     dt: float,
     n: int,
     sums: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, int, int]:
-    """``checked_advance`` that also adds each accepted step to ``sums`` (S_*, in place).
+    integrate: bool,
+    start: bool,
+    clear_alt: float,
+) -> tuple[int, int]:
+    """Up to ``n`` steps with validated, clipped controls, in place: (steps taken, STEP_*).
 
-    Per step from x_k to x_k+1: the trapezoid (t(x_k) + t(x_k+1)) / 2 of the body
-    rates and of the kinematic terms (``_motion_terms``); with the change of the body
-    velocity these give an interval's mean specific force (MotionInterval). The
-    states are those of ``checked_advance`` bit for bit.
+    The controls ``given`` (layout U_*), clipped, are written to ``u``, and the
+    state x advances in place. Stops early at the first non-finite state
+    (STEP_DEPARTED: x is the last finite state) or right after the first step with a
+    ground contact event (STEP_CONTACT: ``x_before`` is the state one step before x;
+    the caller reads the event with ground.check_contact; it is checked for only
+    below ``clear_alt`` [m MSL], above which no gear point can reach the ground:
+    Simulation's ``_clear_alt_m``). A NaN never reaches the physics: non-finite
+    controls (STEP_BAD_CONTROLS) leave x and u untouched.
+
+    ``integrate``: each accepted step from x_k to x_k+1 is also added to ``sums``
+    (S_*, in place; ``start``: zeroed first and the body velocity at x recorded):
+    the trapezoid (t(x_k) + t(x_k+1)) / 2 of the body rates and of the kinematic
+    terms (``_motion_terms``); with the change of the body velocity these give an
+    interval's mean specific force (MotionInterval). The states are the same bit for
+    bit with or without it. (Arrays in, two numbers out: returning arrays to Python
+    costs more than this call's arithmetic.)
     """
     for i in range(N_CONTROLS):
-        if not math.isfinite(u[i]):
-            return x, x, u, 0, STEP_BAD_CONTROLS
-    clipped = clip_controls(u)
-    before = _motion_terms(x, e)
+        if not math.isfinite(given[i]):
+            return 0, STEP_BAD_CONTROLS
+    clipped = clip_controls(given)
+    u[:] = clipped
+    if integrate and start:
+        sums[:] = 0.0
+        sums[S_U0], sums[S_V0], sums[S_W0] = x[X_U], x[X_V], x[X_W]
+    before = _motion_terms(x, e) if integrate else (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    current = x
     for k in range(n):
-        y = advance(method, x, clipped, a, e, dt)
+        y = advance(method, current, clipped, a, e, dt)
         for i in range(y.shape[0]):
             if not math.isfinite(y[i]):
-                return x, x, clipped, k, STEP_DEPARTED
-        after = _motion_terms(y, e)
-        for i in range(S_KZ + 1):
-            sums[i] += 0.5 * (before[i] + after[i])
-        before = after
-        code, _, _, _ = ground.contact_check(x, y, a, e)
+                x[:] = current
+                return k, STEP_DEPARTED
+        if integrate:
+            after = _motion_terms(y, e)
+            for i in range(S_KZ + 1):
+                sums[i] += 0.5 * (before[i] + after[i])
+            before = after
+        # (ground.contact_check only near the ground: it finds nothing above clear_alt)
+        if current[X_ALT] > clear_alt and y[X_ALT] > clear_alt:
+            code = ground.CONTACT_NONE
+        else:
+            code, _, _, _ = ground.contact_check(current, y, a, e)
         if code != ground.CONTACT_NONE:
-            return y, x, clipped, k + 1, STEP_CONTACT
-        x = y
-    return x, x, clipped, n, STEP_OK
+            x_before[:] = current
+            x[:] = y
+            return k + 1, STEP_CONTACT
+        current = y
+    x[:] = current
+    return n, STEP_OK
+
+
+@kernel
+def checked_advance_truth(
+    method: int,
+    x: np.ndarray,
+    x_before: np.ndarray,
+    given: np.ndarray,
+    u: np.ndarray,
+    a: np.ndarray,
+    e: np.ndarray,
+    dt: float,
+    n: int,
+    sums: np.ndarray,
+    integrate: bool,
+    start: bool,
+    clear_alt: float,
+    steps_before: int,
+) -> tuple[int, int, TruthFields]:
+    """``checked_advance``, then the truth's fields at the state it stopped at.
+
+    (steps taken, STEP_*, fields): ``integrate``, sitl.truth.interval_truth_fields
+    of the interval (``steps_before`` steps in it before this call), else
+    sitl.truth.truth_fields (Truth.from_fields builds the Truth): the steps and the
+    truth in one compiled call. The fields are meaningful after STEP_OK only.
+    """
+    taken, outcome = checked_advance(
+        method, x, x_before, given, u, a, e, dt, n, sums, integrate, start, clear_alt
+    )
+    if integrate:
+        fields = interval_truth_fields(x, e, sums, steps_before + taken, dt)
+    else:
+        fields = truth_fields(x, u, a, e)
+    return taken, outcome, fields
 
 
 class MotionInterval:
@@ -220,12 +288,26 @@ class MotionInterval:
     (sitl.truth.interval_truth_fields; the sums' slots S_* are sitl.truth's).
     """
 
+    __slots__ = ("restarted", "start_steps", "steps", "sums")
+
     def __init__(self, x: np.ndarray, steps: int) -> None:
         """An empty interval starting at state x after ``steps`` physics steps."""
         self.start_steps = steps
         self.steps = 0
         self.sums = np.zeros(N_SUMS)
         self.sums[S_U0], self.sums[S_V0], self.sums[S_W0] = x[X_U], x[X_V], x[X_W]
+        self.restarted = False  # True: the sums are to be set again by the next step
+
+    def restart(self, steps: int) -> None:
+        """Empty again, from now (after ``steps`` physics steps): its buffer reused.
+
+        The sums are set again (zeros, the body velocity then) by the next step
+        (``Simulation.step``: ``checked_advance``'s ``start``): take it before the
+        state changes; until then the sums are stale.
+        """
+        self.start_steps = steps
+        self.steps = 0
+        self.restarted = True
 
 
 @dataclass(frozen=True)
@@ -270,9 +352,16 @@ class Simulation:
         self._a = aircraft.pack(self.config.options)
         self._check_ground(environment)
         self._e = environment.pack()
+        self._gear_reach_m = gear_reach_m(self._a)
+        self._clear_alt_m = self._clear_alt()
         self._method = integrators.INTEGRATORS[self.config.integrator]
+        # the state and the clipped controls, changed in place by each step; the
+        # controls given and the state before a contact step: work buffers
         self._x = initial.to_array()
+        self._x_before = np.empty_like(self._x)
         self._u = np.zeros(N_CONTROLS)
+        self._u_given = np.empty(N_CONTROLS)
+        self._no_sums = np.zeros(N_SUMS)  # (the sums argument of a step without interval)
         self.time_s = 0.0
         self.steps = 0
         self.contact_events: list[tuple[float, ground.ContactEvent]] = []
@@ -307,6 +396,19 @@ class Simulation:
             brake=float(self._u[U_BRAKE]),
         )
 
+    def altitude_and_ground_velocity(self) -> tuple[float, float, float]:
+        """(altitude [m MSL], north, east velocity over the ground [m/s]) now.
+
+        ``state.alt_m`` and ``state.velocity_ned_mps[:2]`` to the bit (the same
+        arithmetic on the same numbers), without building the State: for the
+        turbulence's update at every step (sitl.world).
+        """
+        x = self._x
+        q0, q1, q2, q3 = float(x[X_Q0]), float(x[X_Q1]), float(x[X_Q2]), float(x[X_Q3])
+        c = frames.quaternion_to_dcm(q0, q1, q2, q3)
+        u, v, w = float(x[X_U]), float(x[X_V]), float(x[X_W])
+        return float(x[X_ALT]), c[0] * u + c[1] * v + c[2] * w, c[3] * u + c[4] * v + c[5] * w
+
     @property
     def state_array(self) -> np.ndarray:
         """The raw state vector (layout sitl.layout X_*); a copy."""
@@ -326,7 +428,15 @@ class Simulation:
         self._check_ground(environment)
         self.environment = environment
         self._e = environment.pack()
+        self._clear_alt_m = self._clear_alt()
         self._truth = None
+
+    def _clear_alt(self) -> float:
+        """Altitude [m MSL] above which no gear point reaches the ground (-inf: none)."""
+        ground_alt = self.environment.ground_alt_m
+        if ground_alt is None or self._a[A_GEAR_BLOCK + ground.G_PRESENT] == 0.0:
+            return -math.inf
+        return ground_alt + self._gear_reach_m + CONTACT_CLEARANCE_M
 
     def truth(self) -> Truth:
         """What the sensors may measure now (sitl.truth.Truth; built once per state)."""
@@ -357,40 +467,92 @@ class Simulation:
         liftoffs are recorded in ``contact_events`` with their times. ``interval``:
         each step taken is also added to it (MotionInterval; the same states).
         """
+        self._steps(controls, n, interval, False)
+
+    def step_truth(
+        self, controls: Controls, n: int = 1, interval: MotionInterval | None = None
+    ) -> Truth:
+        """``step(controls, n, interval)``, then the truth at the new time.
+
+        With ``interval`` the truth is ``interval_truth(interval)``, else ``truth()``
+        (and then cached as it): the same Truth, with the steps in one compiled call
+        when none of them has a ground contact. Raises as ``step``.
+        """
+        found = self._steps(controls, n, interval, True)
+        if found is None:  # (the steps took more than one call)
+            return self.truth() if interval is None else self.interval_truth(interval)
+        truth = Truth.from_fields(self.time_s, found)
+        if interval is None:
+            self._truth = truth
+        return truth
+
+    def _steps(
+        self, controls: Controls, n: int, interval: MotionInterval | None, want_truth: bool
+    ) -> TruthFields | None:
+        """``step``; ``want_truth``: the truth's fields when one call took all n steps."""
         if self.crash is not None:
             raise self.crash
-        u_in = controls.to_array()
+        given = self._u_given  # (Controls.to_array's numbers, without a new array)
+        given[U_AILERON], given[U_ELEVATOR] = controls.aileron, controls.elevator
+        given[U_RUDDER], given[U_THROTTLE] = controls.rudder, controls.throttle
+        given[U_BRAKE] = controls.brake
+        integrate = interval is not None
+        sums = self._no_sums if interval is None else interval.sums
+        dt = self.config.dt_s
+        found: TruthFields | None = None
         remaining = n
         while remaining > 0:
-            if interval is None:
-                y, y_before, u, taken, outcome = checked_advance(
-                    self._method, self._x, u_in, self._a, self._e, self.config.dt_s, remaining
-                )
-            else:
-                y, y_before, u, taken, outcome = integrating_advance(
+            start = interval is not None and interval.restarted
+            if want_truth and remaining == n:
+                taken, outcome, at_end = checked_advance_truth(
                     self._method,
                     self._x,
-                    u_in,
+                    self._x_before,
+                    given,
+                    self._u,
                     self._a,
                     self._e,
-                    self.config.dt_s,
+                    dt,
                     remaining,
-                    interval.sums,
+                    sums,
+                    integrate,
+                    start,
+                    self._clear_alt_m,
+                    0 if interval is None else interval.steps,
                 )
-                interval.steps += taken
+                found = at_end if outcome == STEP_OK and taken == n else None
+            else:
+                taken, outcome = checked_advance(
+                    self._method,
+                    self._x,
+                    self._x_before,
+                    given,
+                    self._u,
+                    self._a,
+                    self._e,
+                    dt,
+                    remaining,
+                    sums,
+                    integrate,
+                    start,
+                    self._clear_alt_m,
+                )
             if outcome == STEP_BAD_CONTROLS:
                 values = {f.name: getattr(controls, f.name) for f in fields(controls)}
                 bad = ", ".join(f"{k}={v}" for k, v in values.items() if not math.isfinite(v))
                 raise InvalidControlsError(f"non-finite controls refused: {bad}")
-            self._x, self._u = y, u
+            if interval is not None:
+                interval.steps += taken
+                interval.restarted = False
             self._truth = None
             self.steps += taken
-            self.time_s = self.steps * self.config.dt_s
+            self.time_s = self.steps * dt
             remaining -= taken
             if outcome == STEP_DEPARTED:
-                raise NonFiniteStateError(self.time_s + self.config.dt_s)
+                raise NonFiniteStateError(self.time_s + dt)
             if outcome == STEP_CONTACT:
-                self._record_contact(y_before)
+                self._record_contact(self._x_before)
+        return found
 
     def _record_contact(self, x_before: np.ndarray) -> None:
         """Turn the contact of the last step into an event; a crash ends the flight."""

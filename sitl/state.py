@@ -2,7 +2,7 @@
 
 import math
 from array import array
-from dataclasses import astuple, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -35,7 +35,7 @@ from sitl.layout import (
 )
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, init=False)
 class Controls:
     """Normalised controls: surfaces in [-1, 1] (the book's signs), throttle, brake [0, 1]."""
 
@@ -45,10 +45,34 @@ class Controls:
     throttle: float = 0.0
     brake: float = 0.0  # wheel brakes [0, 1]
 
+    def __init__(
+        self,
+        aileron: float = 0.0,
+        elevator: float = 0.0,
+        rudder: float = 0.0,
+        throttle: float = 0.0,
+        brake: float = 0.0,
+    ) -> None:
+        """The dataclass's own __init__ (the same fields, defaults and order), cheaper.
+
+        A frozen dataclass's __init__ calls object.__setattr__ per field (0.7 us for
+        five, built by the autopilot at every update); this one fills the instance
+        dict directly (0.3 us): the same object (fields, eq, hash, repr, vars order).
+        """
+        d = self.__dict__
+        d["aileron"] = aileron
+        d["elevator"] = elevator
+        d["rudder"] = rudder
+        d["throttle"] = throttle
+        d["brake"] = brake
+
     def float32(self) -> "Controls":
         """The controls rounded to float32, as MAVLink and a tlog carry them."""
         # one array('f') round trip: cheaper than a numpy scalar per field, every step
-        return Controls(*array("f", astuple(self)))
+        # (the fields named: astuple's deep copy costs more than the rest)
+        return Controls(
+            *array("f", (self.aileron, self.elevator, self.rudder, self.throttle, self.brake))
+        )
 
     def to_array(self) -> np.ndarray:
         """The controls as a u vector (sitl.layout U_*)."""

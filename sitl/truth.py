@@ -10,6 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sitl import atmosphere, dynamics, frames
+from sitl.frozen import reading_factory
 from sitl.jit import kernel
 from sitl.layout import (
     E_ATMOSPHERE,
@@ -92,10 +93,9 @@ def _air_data(
     return (vn, ve, vd), pressure, temperature, density, airspeed, impact
 
 
-@kernel
-def truth_fields(
-    x: np.ndarray, u: np.ndarray, a: np.ndarray, e: np.ndarray
-) -> tuple[
+# What truth_fields and interval_truth_fields return: Truth's fields after time_s, in
+# order (lat, lon still in rad, the ground's altitude NO_GROUND_ALT_M for none).
+TruthFields = tuple[
     tuple[float, float, float],
     tuple[float, float, float],
     tuple[float, float, float, float],
@@ -110,7 +110,11 @@ def truth_fields(
     float,
     tuple[float, float, float],
     float,
-]:
+]
+
+
+@kernel
+def truth_fields(x: np.ndarray, u: np.ndarray, a: np.ndarray, e: np.ndarray) -> TruthFields:
     """Truth's fields after time_s, in order, in one call (lat, lon still in rad)."""
     force, velocity, pressure, temperature, density, airspeed, impact = _measurable(x, u, a, e)
     return (
@@ -144,22 +148,7 @@ N_SUMS = 9
 @kernel
 def interval_truth_fields(
     x: np.ndarray, e: np.ndarray, sums: np.ndarray, n: int, dt: float
-) -> tuple[
-    tuple[float, float, float],
-    tuple[float, float, float],
-    tuple[float, float, float, float],
-    float,
-    float,
-    float,
-    tuple[float, float, float],
-    float,
-    float,
-    float,
-    float,
-    float,
-    tuple[float, float, float],
-    float,
-]:
+) -> TruthFields:
     """``truth_fields`` of state x with the IMU's quantities of an interval of n steps.
 
     The mean body rate is the trapezoidal mean (the S_P.. sums over n); the mean
@@ -218,24 +207,7 @@ class Truth:
     ) -> "Truth":
         """The truth of state x under controls u, aircraft a, environment e."""
         # one compiled call gives every field (a call costs more than its arithmetic)
-        f, w, q, lat, lon, alt, v, p, temp, rho, tas, qc, wind, ground = truth_fields(x, u, a, e)
-        return cls(
-            time_s,
-            f,
-            w,
-            q,
-            math.degrees(lat),
-            math.degrees(lon),
-            alt,
-            v,
-            p,
-            temp,
-            rho,
-            tas,
-            qc,
-            wind,
-            None if ground <= NO_GROUND_ALT_M else ground,
-        )
+        return cls.from_fields(time_s, truth_fields(x, u, a, e))
 
     @classmethod
     def of_interval(
@@ -246,16 +218,20 @@ class Truth:
         ``sums`` (S_* slots) and ``n`` steps of ``dt_s`` [s]: a MotionInterval's
         (sitl.simulation); the rest is of state x in environment e, as ``of``.
         """
-        f, w, q, lat, lon, alt, v, p, temp, rho, tas, qc, wind, ground = interval_truth_fields(
-            x, e, sums, n, dt_s
-        )
-        return cls(
+        return cls.from_fields(time_s, interval_truth_fields(x, e, sums, n, dt_s))
+
+    @classmethod
+    def from_fields(cls, time_s: float, fields: TruthFields) -> "Truth":
+        """The truth at ``time_s`` [s] of ``truth_fields``' or ``interval_truth_fields``' tuple."""
+        f, w, q, lat, lon, alt, v, p, temp, rho, tas, qc, wind, ground = fields
+        make = _make_truth if cls is Truth else cls
+        return make(
             time_s,
             f,
             w,
             q,
-            math.degrees(lat),
-            math.degrees(lon),
+            _degrees(lat),
+            _degrees(lon),
             alt,
             v,
             p,
@@ -266,3 +242,8 @@ class Truth:
             wind,
             None if ground <= NO_GROUND_ALT_M else ground,
         )
+
+
+# Truth(...) through its slots: about half the frozen __init__'s time (sitl.frozen)
+_make_truth = reading_factory(Truth)
+_degrees = math.degrees

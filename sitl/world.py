@@ -7,8 +7,9 @@
 
 ``World.advance(controls, n)`` is the same recipe for a batch of n steps with the
 controls held (the built-in autopilot's loop, sitl.autopilot.flight): one compiled
-call for the batch (split at faults; one per step in turbulence or gusts), the
-sensors sampled once at its end, the IMU reading the interval's means.
+call for the batch and the truth at its end (split at faults; one per step in
+turbulence or gusts), the sensors sampled once at its end, the IMU reading the
+interval's means.
 
 Everything is on simulated time; pacing against the wall clock is the runner's.
 A seed fixes every random draw: the same seed gives the same flight, bit for bit.
@@ -84,7 +85,10 @@ class World:
         self._next_fault_s = self._first_pending_s()
         self.events: list[Event] = []
         self._contacts_seen = 0
-        self._interval: MotionInterval | None = None  # the IMU's interval of ``advance``
+        # the IMU's interval of ``advance`` (one buffer, restarted after each sampling
+        # and when a ``step`` came between)
+        self._interval = self.simulation.start_interval()
+        self._interval_sampled = False
         # the truth the sensors read at the last sampling ``advance`` (its IMU quantities
         # the interval's means); None again once a fault or a wind change acted
         self.sampled_truth: Truth | None = None
@@ -114,17 +118,16 @@ class World:
             self.simulation.set_wind(self.wind.wind_ned_mps(t, 0.0, 0.0, 0.0))
             self._wind_set = True
             return
-        state = self.simulation.state
+        alt, vn, ve = self.simulation.altitude_and_ground_velocity()  # (state's, cheaper)
         ground = self.simulation.environment.ground_alt_m
-        alt_agl = state.alt_m - (ground if ground is not None else 0.0)
+        alt_agl = alt - (ground if ground is not None else 0.0)
         # the turbulence is aligned with the air-relative track (the heading at rest)
-        vn, ve, _ = state.velocity_ned_mps
         wn, we, _ = self.wind.steady_ned_mps(t)
         track_n, track_e = vn - wn, ve - we
         heading = (
             math.atan2(track_e, track_n)
             if math.hypot(track_n, track_e) > MIN_TRACK_SPEED_MPS
-            else state.euler_rad[2]
+            else self.simulation.state.euler_rad[2]
         )
         airspeed = float(self.simulation.outputs()[O_AIRSPEED])
         self.simulation.set_wind(self.wind.wind_ned_mps(t, alt_agl, airspeed, heading))
@@ -189,18 +192,31 @@ class World:
         simulation = self.simulation
         if simulation.time_s + FAULT_TIME_TOLERANCE_S >= self._next_fault_s:
             self._apply_due()
-        self._update_wind()
+        if not (self._wind_is_steady and self._wind_set):
+            self._update_wind()
+        sensors = self.sensors
+        truth: Truth | None = None
         try:
-            simulation.step(controls)
+            if (
+                sensors is not None
+                and (simulation.steps + 1) * simulation.config.dt_s + FAULT_TIME_TOLERANCE_S
+                < self._next_fault_s
+            ):
+                # no fault due at the new time: the step and its truth in one compiled call
+                truth = simulation.step_truth(controls)
+            else:
+                simulation.step(controls)
         finally:
             if len(simulation.contact_events) != self._contacts_seen:
                 self._collect_contacts()
+        if truth is not None and sensors is not None:
+            return sensors.sample(truth)
         # faults due at the new time act on its readings and from the next step on
         if simulation.time_s + FAULT_TIME_TOLERANCE_S >= self._next_fault_s:
             self._apply_due()
-        if self.sensors is None:
+        if sensors is None:
             return []
-        return self.sensors.sample(simulation.truth())
+        return sensors.sample(simulation.truth())
 
     def advance(self, controls: Controls, n: int, sample: bool = True) -> list[Reading]:
         """``n`` physics steps holding ``controls``, in as few compiled calls as it can.
@@ -224,10 +240,35 @@ class World:
         if n < 1:
             raise ValueError(f"advance needs n >= 1 steps, got {n}")
         simulation = self.simulation
-        dt = simulation.config.dt_s
         interval = self._interval
-        if interval is None or interval.start_steps + interval.steps != simulation.steps:
-            interval = self._interval = simulation.start_interval()
+        if interval.start_steps + interval.steps != simulation.steps or self._interval_sampled:
+            interval.restart(simulation.steps)
+            self._interval_sampled = False
+        sensors = self.sensors if sample else None
+        if self._wind_is_steady and self._wind_set and self._next_fault_s == math.inf:
+            # nothing due and the wind set: the batch (and its truth) in one compiled call
+            try:
+                if sensors is None:
+                    simulation.step(controls, n, interval)
+                else:
+                    truth = simulation.step_truth(controls, n, interval)
+            finally:
+                if len(simulation.contact_events) != self._contacts_seen:
+                    self._collect_contacts()
+        else:
+            self._advance_in_chunks(controls, n, interval)
+            if sensors is not None:
+                truth = simulation.interval_truth(interval)
+        if sensors is None:
+            return []
+        self.sampled_truth = truth
+        self._interval_sampled = True
+        return sensors.sample(truth)
+
+    def _advance_in_chunks(self, controls: Controls, n: int, interval: MotionInterval) -> None:
+        """``advance``'s steps split at faults, one call per step in turbulence or gusts."""
+        simulation = self.simulation
+        dt = simulation.config.dt_s
         remaining = n
         while remaining > 0:
             if simulation.time_s + FAULT_TIME_TOLERANCE_S >= self._next_fault_s:
@@ -246,11 +287,6 @@ class World:
             remaining -= chunk
             if simulation.time_s + FAULT_TIME_TOLERANCE_S >= self._next_fault_s:
                 self._apply_due()
-        if not sample or self.sensors is None:
-            return []
-        truth = self.sampled_truth = simulation.interval_truth(interval)
-        self._interval = None
-        return self.sensors.sample(truth)
 
     def _fault_step(self, dt: float) -> int:
         """The first step count whose time reaches the next fault (``step``'s test)."""

@@ -83,8 +83,9 @@ sim = simulation.Simulation(aircraft, air, State.level(airspeed_mps=50.0, alt_m=
 x, a, e = sim.state_array.copy(), aircraft.pack(), air.pack()
 u = Controls(aileron=0.1, elevator=0.2, rudder=-0.1, throttle=0.8).to_array()
 out["derivatives"] = flat(dynamics.derivatives(x, u, a, e))
-y, before, clipped, steps, code = simulation.checked_advance(
-    integrators.INTEGRATOR_RK4, x, u, a, e, 0.004, 250)
+y, before, clipped = x.copy(), np.zeros_like(x), np.zeros(len(u))
+steps, code = simulation.checked_advance(integrators.INTEGRATOR_RK4, y, before, u, clipped,
+    a, e, 0.004, 250, np.zeros(truth.N_SUMS), False, False, -np.inf)
 out["checked_advance"] = flat((y, before, clipped, steps, code))
 out["truth_fields"] = flat(truth.truth_fields(y, u, a, e))
 field = Environment(ground_alt_m=1779.0)

@@ -33,13 +33,14 @@ so that after a fault the streams are those of a run without it.
 import math
 import operator
 from bisect import bisect_right
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass, fields, replace
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
 from enum import Enum
 from typing import Any, Generic, TypeVar
 
 import numpy as np
 
+from sitl.frozen import reading_factory  # noqa: F401  (sitl.sensors' readings use it from here)
 from sitl.jit import kernel
 from sitl.truth import Truth
 
@@ -453,32 +454,6 @@ class FaultEffects:
 NO_FAULTS = FaultEffects()
 
 R = TypeVar("R")
-
-
-def reading_factory(cls: type[R]) -> Callable[..., R]:
-    """A constructor of the frozen, slotted dataclass ``cls``: ``make(*values) == cls(*values)``.
-
-    The frozen dataclass's own ``__init__`` calls ``object.__setattr__`` once per field
-    (~0.3 us for two fields, ~1.5 us for twelve); this one sets the slots through their
-    descriptors: the same object (equal, same hash and repr) in about half the time,
-    for the readings built at every step. Arguments by position or by field name, all
-    of them; ``cls`` must have no ``__post_init__``. (Generated source, as dataclasses
-    and namedtuple generate theirs.)
-    """
-    if "__slots__" not in cls.__dict__ or hasattr(cls, "__post_init__"):
-        raise TypeError(f"{cls.__name__} is not a slotted dataclass without __post_init__")
-    names = [f.name for f in fields(cls)]  # type: ignore[arg-type]
-    namespace: dict[str, Any] = {"_new": object.__new__, "_cls": cls}
-    namespace.update({f"_set_{name}": cls.__dict__[name].__set__ for name in names})
-    body = "".join(f"    _set_{name}(_reading, {name})\n" for name in names)
-    source = (
-        f"def make({', '.join(names)}):\n    _reading = _new(_cls)\n{body}    return _reading\n"
-    )
-    exec(source, namespace)  # our own source, from the dataclass's field names
-    make: Callable[..., R] = namespace["make"]
-    make.__qualname__ = f"reading_factory({cls.__name__})"
-    make.__doc__ = f"A {cls.__name__} of the fields given, as {cls.__name__}(...) builds it."
-    return make
 
 
 BASIC_FAULTS = frozenset({FaultKind.STUCK, FaultKind.BIAS, FaultKind.NOISE, FaultKind.DROPOUT})
