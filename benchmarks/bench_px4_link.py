@@ -21,7 +21,12 @@ or no compiler: the same peer in Python). Prints, median of the rounds:
 - with ``--profile``, where the time goes (cProfile of one more run).
 
 On a shared machine the rounds scatter widely: compare medians measured in the
-same run, and the best round (the least disturbed).
+same run, and the best round (the least disturbed). Each round runs twice by
+default (``--placement``): as the OS places the two processes, and with both pinned
+to one CPU. On the project's virtual machines a wake-up across CPUs costs some
+30 us each way when the other CPU is idle (a bare loopback TCP ping-pong: 62 us
+wall across CPUs, 6 us on one), which bounds the first at about 8,000 steps/s
+whatever the simulator does; on one CPU the peer's time adds to ours instead.
 
 ``--baseline TREE`` measures another source tree (e.g. ``mkdir /tmp/old && git
 archive HEAD~1 | tar -x -C /tmp/old``) the same way, round for round alternately,
@@ -45,6 +50,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -390,10 +396,19 @@ def measure(seconds: float, peer: list[str]) -> None:
     print(json.dumps(result), flush=True)
 
 
-def _round(tree: str, seconds: float, peer: list[str]) -> dict:
+def _pin_to(cpu: int | None) -> Callable[[], None] | None:
+    """A pre-exec hook pinning the round (and the peer it starts) to ``cpu`` (None: not)."""
+    if cpu is None:
+        return None
+    return lambda: os.sched_setaffinity(0, {cpu})
+
+
+def _round(tree: str, seconds: float, peer: list[str], cpu: int | None) -> dict:
     env = dict(os.environ, PYTHONPATH=tree)
     command = [sys.executable, __file__, "--measure", str(seconds), "--peer-command", *peer]
-    done = subprocess.run(command, env=env, capture_output=True, text=True, check=False)
+    done = subprocess.run(
+        command, env=env, capture_output=True, text=True, check=False, preexec_fn=_pin_to(cpu)
+    )
     if done.returncode != 0:
         raise RuntimeError(f"{tree}: {done.stderr.strip()}")
     return json.loads(done.stdout.strip().splitlines()[-1])
@@ -441,6 +456,13 @@ def main() -> None:
     parser.add_argument("--profile", action="store_true")
     parser.add_argument("--peer", choices=("c", "python"), default="c")
     parser.add_argument("--baseline", help="another source tree, measured alternately")
+    parser.add_argument(
+        "--placement",
+        choices=("both", "os", "one-core"),
+        default="both",
+        help="where the simulator and the peer run: as the OS places them, pinned to one"
+        " CPU together, or both in turn (default)",
+    )
     parser.add_argument("--serve-peer", nargs=3, help=argparse.SUPPRESS)
     parser.add_argument("--measure", type=float, help=argparse.SUPPRESS)
     parser.add_argument("--peer-command", nargs=argparse.REMAINDER, help=argparse.SUPPRESS)
@@ -457,20 +479,28 @@ def main() -> None:
     trees = {"this tree": here}
     if args.baseline:
         trees = {"baseline": str(Path(args.baseline).resolve()), **trees}
+    first_cpu = min(os.sched_getaffinity(0))
+    placements: dict[str, int | None] = {}
+    if args.placement in ("both", "os"):
+        placements["as the OS places them"] = None
+    if args.placement in ("both", "one-core"):
+        placements[f"simulator and peer on CPU {first_cpu}"] = first_cpu
     steps = round(args.seconds / SITL_DT_S)
     with tempfile.TemporaryDirectory() as directory:
         peer, peer_kind = peer_command(args.peer, Path(directory))
-        results: dict[str, list[dict]] = {name: [] for name in trees}
+        runs = [(tree, placement) for tree in trees for placement in placements]
+        results: dict[tuple[str, str], list[dict]] = {run: [] for run in runs}
         for k in range(args.rounds):
-            for name, tree in trees.items():
-                console.print(f"round {k + 1}/{args.rounds}: {name}", style="dim")
-                results[name].append(_round(tree, args.seconds, peer))
-        for name in trees:
-            _table(
-                console, f"PX4 lockstep over loopback TCP, {name}", results[name], steps, peer_kind
-            )
+            for name, placement in runs:
+                console.print(f"round {k + 1}/{args.rounds}: {name}, {placement}", style="dim")
+                cpu = placements[placement]
+                results[name, placement].append(_round(trees[name], args.seconds, peer, cpu))
+        for name, placement in runs:
+            title = f"PX4 lockstep over loopback TCP, {name}, {placement}"
+            _table(console, title, results[name, placement], steps, peer_kind)
         if args.baseline:
-            ratio = results["baseline"], results["this tree"]
+            placement = next(iter(placements))
+            ratio = results["baseline", placement], results["this tree", placement]
             walls = [statistics.median(r["wall_us"] for r in x) for x in ratio]
             cpus = [statistics.median(r["cpu_us"] for r in x) for x in ratio]
             console.print(
