@@ -23,15 +23,15 @@ saturated output further, and is clipped to its own limit. Every output is clipp
 to its travel. Frames: Euler angles and body rates are those of ``Estimate`` (FRD,
 NED); the vertical speed is -v_down.
 
-The steps run at the control rate, so the hot ones (``attitude_step``, ``tecs_step``)
-are written flat: the clips and the anti-windup rule inlined (``x = low if x < low
-else x`` is ``max(x, low)`` to the bit, NaN and signed zeros included), the states
-and outputs small named tuples instead of dataclasses to ``replace``. The arithmetic
-is the same expression for expression, so the results are bit for bit those of the
-readable helpers ``_clip`` and ``_integrate`` (tests/test_autopilot_control.py).
-The autopilot's update flies the two in one compiled call, ``tecs_attitude_step``
-(their arithmetic again, expression for expression, the transcendental terms
-evaluated in Python: the same bits, tests/test_loop_fast_paths.py).
+The laws are written once, as compiled kernels (``_roll_law``, ``_pitch_law``,
+``_rudder_law``, ``_attitude_law``, ``_tecs_law``) on the params packed in one array
+(``packed_params``); ``roll_step``, ``pitch_step``, ``rudder_step``, ``attitude_step``,
+``tecs_step`` and the autopilot's ``tecs_attitude_step`` (both loops in one call) are
+their Python faces. The clips and the anti-windup rule are inlined (``x = low if x <
+low else x`` is ``max(x, low)`` to the bit, NaN and signed zeros included) and the
+transcendental terms are evaluated in Python and passed in, so the results are bit for
+bit those of the readable helpers ``_clip`` and ``_integrate``
+(tests/test_autopilot_control.py) whichever way the kernels run.
 """
 
 import math
@@ -121,52 +121,6 @@ def _bank_for_compensation(estimate: Estimate) -> float:
     return _clip(estimate.roll_rad, -MAX_COMPENSATED_BANK_RAD, MAX_COMPENSATED_BANK_RAD)
 
 
-def _roll_loop(
-    bank_cmd_rad: float, estimate: Estimate, integrator: float, p: AutopilotParams, dt_s: float
-) -> tuple[float, float]:
-    """(aileron, new roll integrator): ``roll_step``'s arithmetic, inlined."""
-    error = bank_cmd_rad - estimate.roll_rad
-    raw = p.roll_kp * error + integrator - p.roll_kd * estimate.rates_body_radps[0]
-    aileron = -1.0 if raw < -1.0 else raw
-    aileron = 1.0 if aileron > 1.0 else aileron
-    increment = p.roll_ki * error * dt_s
-    if not ((raw >= 1.0 and increment > 0.0) or (raw <= -1.0 and increment < 0.0)):
-        limit = p.roll_integrator_max
-        integrator += increment
-        integrator = -limit if -limit > integrator else integrator
-        integrator = limit if limit < integrator else integrator
-    return aileron, integrator
-
-
-def _pitch_loop(
-    pitch_cmd_rad: float,
-    estimate: Estimate,
-    bank_rad: float,
-    integrator: float,
-    p: AutopilotParams,
-    dt_s: float,
-) -> tuple[float, float]:
-    """(elevator, new pitch integrator): ``pitch_step``'s arithmetic with the clipped bank."""
-    error = pitch_cmd_rad - estimate.pitch_rad
-    extra_load = 1.0 / math.cos(bank_rad) - 1.0
-    raw = (
-        p.trim_elevator
-        + p.pitch_kp * error
-        + integrator
-        - p.pitch_kd * estimate.rates_body_radps[1]
-        + p.pitch_turn_ff * extra_load
-    )
-    elevator = -1.0 if raw < -1.0 else raw
-    elevator = 1.0 if elevator > 1.0 else elevator
-    increment = p.pitch_ki * error * dt_s
-    if not ((raw >= 1.0 and increment > 0.0) or (raw <= -1.0 and increment < 0.0)):
-        limit = p.pitch_integrator_max
-        integrator += increment
-        integrator = -limit if -limit > integrator else integrator
-        integrator = limit if limit < integrator else integrator
-    return elevator, integrator
-
-
 def _compensated_bank(roll_rad: float) -> float:
     """The roll [rad] clipped to the compensated band (``_bank_for_compensation``)."""
     bank = _MIN_COMPENSATED_BANK_RAD if roll_rad < _MIN_COMPENSATED_BANK_RAD else roll_rad
@@ -181,7 +135,14 @@ def roll_step(
     dt_s: float,
 ) -> tuple[float, AttitudeState]:
     """Aileron [-1, 1] holding ``bank_cmd_rad`` (+ right wing down); the new state."""
-    aileron, integrator = _roll_loop(bank_cmd_rad, estimate, state[0], params, dt_s)
+    aileron, integrator = _roll_law(
+        packed_params(params),
+        bank_cmd_rad,
+        estimate.roll_rad,
+        estimate.rates_body_radps[0],
+        state[0],
+        dt_s,
+    )
     return aileron, AttitudeState(integrator, state[1])
 
 
@@ -193,8 +154,15 @@ def pitch_step(
     dt_s: float,
 ) -> tuple[float, AttitudeState]:
     """Elevator [-1, 1] holding ``pitch_cmd_rad`` (+ nose up); the new state."""
-    bank = _compensated_bank(estimate.roll_rad)
-    elevator, integrator = _pitch_loop(pitch_cmd_rad, estimate, bank, state[1], params, dt_s)
+    elevator, integrator = _pitch_law(
+        packed_params(params),
+        pitch_cmd_rad,
+        estimate.pitch_rad,
+        estimate.rates_body_radps[1],
+        _cos(_compensated_bank(estimate.roll_rad)),
+        state[1],
+        dt_s,
+    )
     return elevator, AttitudeState(state[0], integrator)
 
 
@@ -206,24 +174,17 @@ def coordinated_yaw_rate_radps(estimate: Estimate) -> float:
     )
 
 
-def _rudder(aileron: float, estimate: Estimate, bank_rad: float, p: AutopilotParams) -> float:
-    """``rudder_step`` with the clipped bank given (the same arithmetic)."""
-    airspeed = estimate.airspeed_mps
-    airspeed = MIN_CONTROL_AIRSPEED_MPS if airspeed < MIN_CONTROL_AIRSPEED_MPS else airspeed
-    coordinated = (
-        STANDARD_GRAVITY_MPS2 * math.tan(bank_rad) * math.cos(estimate.pitch_rad) / airspeed
-    )
-    raw = (
-        -p.yaw_damper_kd * (estimate.rates_body_radps[2] - coordinated)
-        + p.rudder_aileron_ff * aileron
-    )
-    raw = -1.0 if raw < -1.0 else raw
-    return 1.0 if raw > 1.0 else raw
-
-
 def rudder_step(aileron: float, estimate: Estimate, params: AutopilotParams) -> float:
     """Rudder [-1, 1]: yaw damper about the coordinated rate plus adverse-yaw feed-forward."""
-    return _rudder(aileron, estimate, _compensated_bank(estimate.roll_rad), params)
+    bank = _compensated_bank(estimate.roll_rad)
+    return _rudder_law(
+        packed_params(params),
+        aileron,
+        estimate.rates_body_radps[2],
+        estimate.airspeed_mps,
+        _tan(bank),
+        _cos(estimate.pitch_rad),
+    )
 
 
 def bank_for_lateral_accel_rad(
@@ -259,171 +220,7 @@ def course_to_bank_rad(
     return bank_for_lateral_accel_rad(accel, estimate, params)
 
 
-def tecs_step(
-    alt_cmd_m: float,
-    airspeed_cmd_mps: float,
-    alt_m: float,
-    estimate: Estimate,
-    state: TecsState,
-    params: AutopilotParams,
-    dt_s: float,
-) -> tuple[TecsOutput, TecsState]:
-    """Pitch [rad] and throttle [0, 1] for an altitude [m] and a true airspeed [m/s].
-
-    ``alt_m`` is the current altitude in the same datum as ``alt_cmd_m``. Demands:
-    h' = (h_cmd - h) / tau_h and V' = (V_cmd - V) / tau_V, each limited. Throttle from
-    the total energy rate (feed-forward, proportional and integral on its error, plus
-    the drag of the turn); pitch from the balance rate: its demand over g V is the
-    flight path angle asked for, its error damps, and its integral finds the trim
-    angle of attack. Below ``min_airspeed_mps`` the pitch looks after speed only.
-    (Every clip inlined: module docstring.)
-    """
-    p = params
-    g = STANDARD_GRAVITY_MPS2
-    throttle_integrator, pitch_integrator, v_f, v_rate = state
-    airspeed = estimate.airspeed_mps
-    # airspeed and its rate: a second-order state-variable filter (no accelerometer here)
-    w = p.tecs_speed_filter_radps
-    if v_f is None:
-        v_f = airspeed
-    residual = airspeed - v_f
-    v_f += (v_rate + 2.0 * w * residual) * dt_s
-    v_rate += w * w * residual * dt_s
-    speed = MIN_CONTROL_AIRSPEED_MPS if v_f < MIN_CONTROL_AIRSPEED_MPS else v_f
-
-    climb_rate = -estimate.velocity_ned_mps[2]
-    climb_dem = (alt_cmd_m - alt_m) / p.tecs_height_time_constant_s
-    low = -p.tecs_max_sink_rate_mps
-    climb_dem = low if low > climb_dem else climb_dem
-    high = p.tecs_max_climb_rate_mps
-    climb_dem = high if high < climb_dem else climb_dem
-    min_airspeed = p.min_airspeed_mps
-    speed_cmd = min_airspeed if min_airspeed > airspeed_cmd_mps else airspeed_cmd_mps
-    high = p.max_airspeed_mps
-    speed_cmd = high if high < speed_cmd else speed_cmd
-    accel_dem = (speed_cmd - v_f) / p.tecs_speed_time_constant_s
-    high = p.tecs_max_accel_mps2
-    low = -high
-    accel_dem = low if low > accel_dem else accel_dem
-    accel_dem = high if high < accel_dem else accel_dem
-    spe_rate_dem, ske_rate_dem = g * climb_dem, speed * accel_dem
-    spe_rate, ske_rate = g * climb_rate, speed * v_rate
-
-    # throttle: total energy rate
-    ste_rate_dem = spe_rate_dem + ske_rate_dem
-    ste_rate_error = ste_rate_dem - (spe_rate + ske_rate)
-    roll = estimate.roll_rad  # (_compensated_bank)
-    bank = _MIN_COMPENSATED_BANK_RAD if roll < _MIN_COMPENSATED_BANK_RAD else roll
-    bank = MAX_COMPENSATED_BANK_RAD if bank > MAX_COMPENSATED_BANK_RAD else bank
-    turn = 1.0 / math.cos(bank) ** 2 - 1.0
-    low, high = p.throttle_min, p.throttle_max
-    underspeed = airspeed < min_airspeed
-    if underspeed:
-        raw_throttle = high
-    else:
-        raw_throttle = (
-            p.trim_throttle
-            + p.tecs_throttle_ff * ste_rate_dem
-            + p.tecs_throttle_kp * ste_rate_error
-            + throttle_integrator
-            + p.tecs_turn_throttle_ff * turn
-        )
-    throttle = low if low > raw_throttle else raw_throttle
-    throttle = high if high < throttle else throttle
-    increment = p.tecs_throttle_ki * ste_rate_error * dt_s
-    if not (
-        (raw_throttle >= high and increment > 0.0) or (raw_throttle <= low and increment < 0.0)
-    ):
-        throttle_integrator += increment
-        throttle_integrator = -1.0 if throttle_integrator < -1.0 else throttle_integrator
-        throttle_integrator = 1.0 if throttle_integrator > 1.0 else throttle_integrator
-
-    # pitch: energy balance rate (speed weight 2: speed only)
-    weight = 2.0 if underspeed else p.tecs_speed_weight
-    seb_rate_dem = spe_rate_dem * (2.0 - weight) - ske_rate_dem * weight
-    seb_rate = spe_rate * (2.0 - weight) - ske_rate * weight
-    seb_rate_error = seb_rate_dem - seb_rate
-    gain = 1.0 / (g * speed)
-    if pitch_integrator is None:  # start from the pitch flown, less the feed-forward
-        pitch_integrator = estimate.pitch_rad - gain * seb_rate_dem
-    raw_pitch = pitch_integrator + gain * (seb_rate_dem + p.tecs_pitch_damping * seb_rate_error)
-    low, high = p.pitch_min_rad, p.pitch_max_rad
-    pitch = low if low > raw_pitch else raw_pitch
-    pitch = high if high < pitch else pitch
-    increment = p.tecs_pitch_ki * gain * seb_rate_error * dt_s
-    if not ((raw_pitch >= high and increment > 0.0) or (raw_pitch <= low and increment < 0.0)):
-        limit = high - low
-        pitch_integrator += increment
-        pitch_integrator = -limit if -limit > pitch_integrator else pitch_integrator
-        pitch_integrator = limit if limit < pitch_integrator else pitch_integrator
-    out = _new_tuple(
-        TecsOutput, (pitch, throttle, climb_dem, accel_dem, ste_rate_error, seb_rate_error)
-    )
-    return out, _new_tuple(TecsState, (throttle_integrator, pitch_integrator, v_f, v_rate))
-
-
-def attitude_step(
-    bank_cmd_rad: float,
-    pitch_cmd_rad: float,
-    throttle: float,
-    estimate: Estimate,
-    state: AttitudeState,
-    params: AutopilotParams,
-    dt_s: float,
-) -> tuple[Controls, AttitudeState]:
-    """All surfaces for a bank and pitch [rad] and a throttle [0, 1]: the inner loops.
-
-    ``roll_step``, ``pitch_step`` and ``rudder_step`` in one flat pass (``_roll_loop``,
-    ``_pitch_loop`` and ``_rudder`` inlined: the same arithmetic, the same bits).
-    """
-    p = params
-    roll_integrator, pitch_integrator = state
-    roll, pitch = estimate.roll_rad, estimate.pitch_rad
-    p_radps, q_radps, r_radps = estimate.rates_body_radps
-    # roll
-    error = bank_cmd_rad - roll
-    raw = p.roll_kp * error + roll_integrator - p.roll_kd * p_radps
-    aileron = -1.0 if raw < -1.0 else raw
-    aileron = 1.0 if aileron > 1.0 else aileron
-    increment = p.roll_ki * error * dt_s
-    if not ((raw >= 1.0 and increment > 0.0) or (raw <= -1.0 and increment < 0.0)):
-        limit = p.roll_integrator_max
-        roll_integrator += increment
-        roll_integrator = -limit if -limit > roll_integrator else roll_integrator
-        roll_integrator = limit if limit < roll_integrator else roll_integrator
-    # pitch, with the load factor of the bank (clipped to the compensated band)
-    bank = _MIN_COMPENSATED_BANK_RAD if roll < _MIN_COMPENSATED_BANK_RAD else roll
-    bank = MAX_COMPENSATED_BANK_RAD if bank > MAX_COMPENSATED_BANK_RAD else bank
-    error = pitch_cmd_rad - pitch
-    raw = (
-        p.trim_elevator
-        + p.pitch_kp * error
-        + pitch_integrator
-        - p.pitch_kd * q_radps
-        + p.pitch_turn_ff * (1.0 / math.cos(bank) - 1.0)
-    )
-    elevator = -1.0 if raw < -1.0 else raw
-    elevator = 1.0 if elevator > 1.0 else elevator
-    increment = p.pitch_ki * error * dt_s
-    if not ((raw >= 1.0 and increment > 0.0) or (raw <= -1.0 and increment < 0.0)):
-        limit = p.pitch_integrator_max
-        pitch_integrator += increment
-        pitch_integrator = -limit if -limit > pitch_integrator else pitch_integrator
-        pitch_integrator = limit if limit < pitch_integrator else pitch_integrator
-    # rudder: yaw damper about the coordinated rate, adverse-yaw feed-forward
-    airspeed = estimate.airspeed_mps
-    airspeed = MIN_CONTROL_AIRSPEED_MPS if airspeed < MIN_CONTROL_AIRSPEED_MPS else airspeed
-    coordinated = STANDARD_GRAVITY_MPS2 * math.tan(bank) * math.cos(pitch) / airspeed
-    rudder = -p.yaw_damper_kd * (r_radps - coordinated) + p.rudder_aileron_ff * aileron
-    rudder = -1.0 if rudder < -1.0 else rudder
-    rudder = 1.0 if rudder > 1.0 else rudder
-    low, high = p.throttle_min, p.throttle_max
-    throttle = low if low > throttle else throttle
-    controls = _controls(aileron, elevator, rudder, high if high < throttle else throttle)
-    return controls, _new_tuple(AttitudeState, (roll_integrator, pitch_integrator))
-
-
-# The params ``tecs_attitude_step`` reads, in the order of its array (``fused_params``).
+# The params the control laws read, in the order of their array (``packed_params``).
 FUSED_PARAMS = (
     "tecs_speed_filter_radps",
     "tecs_height_time_constant_s",
@@ -495,8 +292,101 @@ FUSED_PARAMS = (
 
 
 def fused_params(params: AutopilotParams) -> np.ndarray:
-    """The params ``tecs_attitude_step`` reads (FUSED_PARAMS), as one float array."""
+    """The params the control laws read (FUSED_PARAMS), as one float array."""
     return np.array([float(getattr(params, name)) for name in FUSED_PARAMS])
+
+
+_packed: list = [None, None]  # (the params last packed, their array): one entry
+
+
+def packed_params(params: AutopilotParams) -> np.ndarray:
+    """``fused_params(params)``, packed again only when ``params`` is another object."""
+    if _packed[0] is not params:
+        _packed[1] = fused_params(params)
+        _packed[0] = params
+    return _packed[1]
+
+
+def _turn_terms(estimate: Estimate) -> tuple[float, float, float, float]:
+    """(cos, tan of the compensated bank, the turn's extra energy term, cos of the pitch).
+
+    Evaluated in Python for every mode alike: the kernels take them as numbers.
+    """
+    bank = _compensated_bank(estimate.roll_rad)
+    cos_bank = _cos(bank)
+    turn = 1.0 / cos_bank**2 - 1.0  # (CPython's pow: not always x * x to the bit)
+    return cos_bank, _tan(bank), turn, _cos(estimate.pitch_rad)
+
+
+def tecs_step(
+    alt_cmd_m: float,
+    airspeed_cmd_mps: float,
+    alt_m: float,
+    estimate: Estimate,
+    state: TecsState,
+    params: AutopilotParams,
+    dt_s: float,
+) -> tuple[TecsOutput, TecsState]:
+    """Pitch [rad] and throttle [0, 1] for an altitude [m] and a true airspeed [m/s].
+
+    ``alt_m`` is the current altitude in the same datum as ``alt_cmd_m``; the law is
+    ``_tecs_law``'s.
+    """
+    _, _, turn, _ = _turn_terms(estimate)
+    throttle_integrator, pitch_integrator, v_f, v_rate = state
+    airspeed = estimate.airspeed_mps
+    started = pitch_integrator is not None
+    out, new_state = _tecs_law(
+        packed_params(params),
+        alt_cmd_m,
+        airspeed_cmd_mps,
+        alt_m,
+        airspeed,
+        -estimate.velocity_ned_mps[2],
+        estimate.pitch_rad,
+        throttle_integrator,
+        pitch_integrator if started else 0.0,
+        started,
+        airspeed if v_f is None else v_f,
+        v_rate,
+        turn,
+        dt_s,
+    )
+    return _new_tuple(TecsOutput, out), _new_tuple(TecsState, new_state)
+
+
+def attitude_step(
+    bank_cmd_rad: float,
+    pitch_cmd_rad: float,
+    throttle: float,
+    estimate: Estimate,
+    state: AttitudeState,
+    params: AutopilotParams,
+    dt_s: float,
+) -> tuple[Controls, AttitudeState]:
+    """All surfaces for a bank and pitch [rad] and a throttle [0, 1]: the inner loops.
+
+    ``roll_step``, ``pitch_step`` and ``rudder_step`` in one kernel call
+    (``_attitude_law``).
+    """
+    cos_bank, tan_bank, _, cos_pitch = _turn_terms(estimate)
+    surfaces, new_state = _attitude_law(
+        packed_params(params),
+        bank_cmd_rad,
+        pitch_cmd_rad,
+        throttle,
+        estimate.roll_rad,
+        estimate.pitch_rad,
+        estimate.rates_body_radps,
+        estimate.airspeed_mps,
+        state[0],
+        state[1],
+        cos_bank,
+        tan_bank,
+        cos_pitch,
+        dt_s,
+    )
+    return _controls(*surfaces), _new_tuple(AttitudeState, new_state)
 
 
 def tecs_attitude_step(
@@ -507,26 +397,19 @@ def tecs_attitude_step(
     estimate: Estimate,
     tecs_state: TecsState,
     attitude_state: AttitudeState,
-    packed_params: np.ndarray,
+    packed: np.ndarray,
     dt_s: float,
 ) -> tuple[TecsOutput, TecsState, Controls, AttitudeState]:
     """``tecs_step`` then ``attitude_step`` on its pitch and throttle, in one kernel call.
 
-    ``packed_params``: ``fused_params`` of the params. The same bits as the two
-    Python steps (tests/test_loop_fast_paths.py): the kernel does their additions,
-    products, quotients and comparisons in their order, and the transcendental
-    terms (the cos, tan and the square of the compensated bank, the cos of the
-    pitch) are evaluated here in Python, as the steps do, and passed in.
+    ``packed``: ``packed_params`` (or ``fused_params``) of the params.
     """
     _, _, roll, pitch, _, rates, _, _, _, _, _, velocity, airspeed, _, _ = estimate
-    bank = _MIN_COMPENSATED_BANK_RAD if roll < _MIN_COMPENSATED_BANK_RAD else roll
-    bank = MAX_COMPENSATED_BANK_RAD if bank > MAX_COMPENSATED_BANK_RAD else bank
-    cos_bank = _cos(bank)
-    turn = 1.0 / cos_bank**2 - 1.0  # (CPython's pow: not always x * x to the bit)
+    cos_bank, tan_bank, turn, cos_pitch = _turn_terms(estimate)
     throttle_integrator, pitch_integrator, v_f, v_rate = tecs_state
     started = pitch_integrator is not None
-    tecs, state, surfaces, attitude = _tecs_attitude_kernel(
-        packed_params,
+    tecs, state, surfaces, attitude = _tecs_attitude_law(
+        packed,
         alt_cmd_m,
         airspeed_cmd_mps,
         alt_m,
@@ -545,21 +428,217 @@ def tecs_attitude_step(
         attitude_state[1],
         turn,
         cos_bank,
-        _tan(bank),
-        _cos(pitch),
+        tan_bank,
+        cos_pitch,
         dt_s,
     )
-    aileron, elevator, rudder, throttle = surfaces
     return (
         _new_tuple(TecsOutput, tecs),
         _new_tuple(TecsState, state),
-        _controls(aileron, elevator, rudder, throttle),
+        _controls(*surfaces),
         _new_tuple(AttitudeState, attitude),
     )
 
 
+# --- the laws (compiled; P: packed_params)
 @kernel
-def _tecs_attitude_kernel(
+def _roll_law(
+    P: np.ndarray, bank_cmd: float, roll: float, p_radps: float, integrator: float, dt_s: float
+) -> tuple[float, float]:
+    """(aileron [-1, 1], roll integrator): bank error PI, roll-rate damping, anti-windup."""
+    error = bank_cmd - roll
+    raw = P[_P_ROLL_KP] * error + integrator - P[_P_ROLL_KD] * p_radps
+    aileron = -1.0 if raw < -1.0 else raw
+    aileron = 1.0 if aileron > 1.0 else aileron
+    increment = P[_P_ROLL_KI] * error * dt_s
+    if not ((raw >= 1.0 and increment > 0.0) or (raw <= -1.0 and increment < 0.0)):
+        limit = P[_P_ROLL_INTEGRATOR_MAX]
+        integrator += increment
+        integrator = -limit if -limit > integrator else integrator
+        integrator = limit if limit < integrator else integrator
+    return aileron, integrator
+
+
+@kernel
+def _pitch_law(
+    P: np.ndarray,
+    pitch_cmd: float,
+    pitch: float,
+    q_radps: float,
+    cos_bank: float,
+    integrator: float,
+    dt_s: float,
+) -> tuple[float, float]:
+    """(elevator [-1, 1], pitch integrator): pitch error PI on trim, q damping.
+
+    Plus the turn's load-factor feed-forward, 1/cos(bank) - 1 (the compensated bank).
+    """
+    error = pitch_cmd - pitch
+    raw = (
+        P[_P_TRIM_ELEVATOR]
+        + P[_P_PITCH_KP] * error
+        + integrator
+        - P[_P_PITCH_KD] * q_radps
+        + P[_P_PITCH_TURN_FF] * (1.0 / cos_bank - 1.0)
+    )
+    elevator = -1.0 if raw < -1.0 else raw
+    elevator = 1.0 if elevator > 1.0 else elevator
+    increment = P[_P_PITCH_KI] * error * dt_s
+    if not ((raw >= 1.0 and increment > 0.0) or (raw <= -1.0 and increment < 0.0)):
+        limit = P[_P_PITCH_INTEGRATOR_MAX]
+        integrator += increment
+        integrator = -limit if -limit > integrator else integrator
+        integrator = limit if limit < integrator else integrator
+    return elevator, integrator
+
+
+@kernel
+def _rudder_law(
+    P: np.ndarray,
+    aileron: float,
+    r_radps: float,
+    airspeed: float,
+    tan_bank: float,
+    cos_pitch: float,
+) -> float:
+    """Rudder [-1, 1]: yaw damper about r = g tan(bank) cos(pitch) / V, aileron feed-forward."""
+    speed = MIN_CONTROL_AIRSPEED_MPS if airspeed < MIN_CONTROL_AIRSPEED_MPS else airspeed
+    coordinated = STANDARD_GRAVITY_MPS2 * tan_bank * cos_pitch / speed
+    rudder = -P[_P_YAW_DAMPER_KD] * (r_radps - coordinated) + P[_P_RUDDER_AILERON_FF] * aileron
+    rudder = -1.0 if rudder < -1.0 else rudder
+    return 1.0 if rudder > 1.0 else rudder
+
+
+@kernel
+def _attitude_law(
+    P: np.ndarray,
+    bank_cmd: float,
+    pitch_cmd: float,
+    throttle: float,
+    roll: float,
+    pitch: float,
+    rates: tuple[float, float, float],
+    airspeed: float,
+    roll_integrator: float,
+    pitch_integrator: float,
+    cos_bank: float,
+    tan_bank: float,
+    cos_pitch: float,
+    dt_s: float,
+) -> tuple[tuple[float, float, float, float], tuple[float, float]]:
+    """((aileron, elevator, rudder, throttle clipped), (roll, pitch integrators))."""
+    p_radps, q_radps, r_radps = rates
+    aileron, roll_integrator = _roll_law(P, bank_cmd, roll, p_radps, roll_integrator, dt_s)
+    elevator, pitch_integrator = _pitch_law(
+        P, pitch_cmd, pitch, q_radps, cos_bank, pitch_integrator, dt_s
+    )
+    rudder = _rudder_law(P, aileron, r_radps, airspeed, tan_bank, cos_pitch)
+    low, high = P[_P_THROTTLE_MIN], P[_P_THROTTLE_MAX]
+    flown = low if low > throttle else throttle
+    flown = high if high < flown else flown
+    return (aileron, elevator, rudder, flown), (roll_integrator, pitch_integrator)
+
+
+@kernel
+def _tecs_law(
+    P: np.ndarray,
+    alt_cmd_m: float,
+    airspeed_cmd_mps: float,
+    alt_m: float,
+    airspeed: float,
+    climb_rate: float,
+    pitch: float,
+    throttle_integrator: float,
+    pitch_integrator: float,
+    pitch_integrator_started: bool,
+    v_f: float,
+    v_rate: float,
+    turn: float,
+    dt_s: float,
+) -> tuple[tuple[float, float, float, float, float, float], tuple[float, float, float, float]]:
+    """TECS: (TecsOutput's six fields, TecsState's four).
+
+    Demands h' = (h_cmd - h) / tau_h and V' = (V_cmd - V) / tau_V, each limited, on a
+    second-order filter of the airspeed (its rate without an accelerometer).
+    Throttle from the total energy rate (feed-forward, proportional and integral on
+    its error, plus the drag of the turn, ``turn`` = 1/cos^2(bank) - 1); pitch from
+    the balance rate: its demand over g V is the flight path angle asked for, its
+    error damps, and its integral (started from the pitch flown less the
+    feed-forward) finds the trim angle of attack. Below the minimum airspeed the
+    pitch looks after speed only (speed weight 2) and the throttle is full.
+    """
+    g = STANDARD_GRAVITY_MPS2
+    w = P[_P_SPEED_FILTER]
+    residual = airspeed - v_f
+    v_f += (v_rate + 2.0 * w * residual) * dt_s
+    v_rate += w * w * residual * dt_s
+    speed = MIN_CONTROL_AIRSPEED_MPS if v_f < MIN_CONTROL_AIRSPEED_MPS else v_f
+    climb_dem = (alt_cmd_m - alt_m) / P[_P_HEIGHT_TC]
+    low = -P[_P_MAX_SINK]
+    climb_dem = low if low > climb_dem else climb_dem
+    high = P[_P_MAX_CLIMB]
+    climb_dem = high if high < climb_dem else climb_dem
+    min_airspeed = P[_P_MIN_AIRSPEED]
+    speed_cmd = min_airspeed if min_airspeed > airspeed_cmd_mps else airspeed_cmd_mps
+    high = P[_P_MAX_AIRSPEED]
+    speed_cmd = high if high < speed_cmd else speed_cmd
+    accel_dem = (speed_cmd - v_f) / P[_P_SPEED_TC]
+    high = P[_P_MAX_ACCEL]
+    low = -high
+    accel_dem = low if low > accel_dem else accel_dem
+    accel_dem = high if high < accel_dem else accel_dem
+    spe_rate_dem, ske_rate_dem = g * climb_dem, speed * accel_dem
+    spe_rate, ske_rate = g * climb_rate, speed * v_rate
+    # throttle: total energy rate
+    ste_rate_dem = spe_rate_dem + ske_rate_dem
+    ste_rate_error = ste_rate_dem - (spe_rate + ske_rate)
+    low, high = P[_P_THROTTLE_MIN], P[_P_THROTTLE_MAX]
+    underspeed = airspeed < min_airspeed
+    if underspeed:
+        raw_throttle = high
+    else:
+        raw_throttle = (
+            P[_P_TRIM_THROTTLE]
+            + P[_P_THROTTLE_FF] * ste_rate_dem
+            + P[_P_THROTTLE_KP] * ste_rate_error
+            + throttle_integrator
+            + P[_P_TURN_THROTTLE_FF] * turn
+        )
+    throttle = low if low > raw_throttle else raw_throttle
+    throttle = high if high < throttle else throttle
+    increment = P[_P_THROTTLE_KI] * ste_rate_error * dt_s
+    if not (
+        (raw_throttle >= high and increment > 0.0) or (raw_throttle <= low and increment < 0.0)
+    ):
+        throttle_integrator += increment
+        throttle_integrator = -1.0 if throttle_integrator < -1.0 else throttle_integrator
+        throttle_integrator = 1.0 if throttle_integrator > 1.0 else throttle_integrator
+    # pitch: energy balance rate (speed weight 2: speed only)
+    weight = 2.0 if underspeed else P[_P_SPEED_WEIGHT]
+    seb_rate_dem = spe_rate_dem * (2.0 - weight) - ske_rate_dem * weight
+    seb_rate = spe_rate * (2.0 - weight) - ske_rate * weight
+    seb_rate_error = seb_rate_dem - seb_rate
+    gain = 1.0 / (g * speed)
+    if not pitch_integrator_started:
+        pitch_integrator = pitch - gain * seb_rate_dem
+    raw_pitch = pitch_integrator + gain * (seb_rate_dem + P[_P_PITCH_DAMPING] * seb_rate_error)
+    low, high = P[_P_PITCH_MIN], P[_P_PITCH_MAX]
+    pitch_cmd = low if low > raw_pitch else raw_pitch
+    pitch_cmd = high if high < pitch_cmd else pitch_cmd
+    increment = P[_P_TECS_PITCH_KI] * gain * seb_rate_error * dt_s
+    if not ((raw_pitch >= high and increment > 0.0) or (raw_pitch <= low and increment < 0.0)):
+        limit = high - low
+        pitch_integrator += increment
+        pitch_integrator = -limit if -limit > pitch_integrator else pitch_integrator
+        pitch_integrator = limit if limit < pitch_integrator else pitch_integrator
+    return (
+        (pitch_cmd, throttle, climb_dem, accel_dem, ste_rate_error, seb_rate_error),
+        (throttle_integrator, pitch_integrator, v_f, v_rate),
+    )
+
+
+@kernel
+def _tecs_attitude_law(
     P: np.ndarray,
     alt_cmd_m: float,
     airspeed_cmd_mps: float,
@@ -588,114 +667,37 @@ def _tecs_attitude_kernel(
     tuple[float, float, float, float],
     tuple[float, float],
 ]:
-    """``tecs_step`` and ``attitude_step``'s arithmetic, expression for expression.
-
-    ``rates``: the body rates p, q, r [rad/s]. Returns the TecsOutput's six fields,
-    the TecsState's four, the aileron, elevator, rudder and throttle, and the
-    AttitudeState's two.
-    """
-    g = STANDARD_GRAVITY_MPS2
-    p_radps, q_radps, r_radps = rates
-    # --- tecs_step
-    w = P[_P_SPEED_FILTER]
-    residual = airspeed - v_f
-    v_f += (v_rate + 2.0 * w * residual) * dt_s
-    v_rate += w * w * residual * dt_s
-    speed = MIN_CONTROL_AIRSPEED_MPS if v_f < MIN_CONTROL_AIRSPEED_MPS else v_f
-    climb_dem = (alt_cmd_m - alt_m) / P[_P_HEIGHT_TC]
-    low = -P[_P_MAX_SINK]
-    climb_dem = low if low > climb_dem else climb_dem
-    high = P[_P_MAX_CLIMB]
-    climb_dem = high if high < climb_dem else climb_dem
-    min_airspeed = P[_P_MIN_AIRSPEED]
-    speed_cmd = min_airspeed if min_airspeed > airspeed_cmd_mps else airspeed_cmd_mps
-    high = P[_P_MAX_AIRSPEED]
-    speed_cmd = high if high < speed_cmd else speed_cmd
-    accel_dem = (speed_cmd - v_f) / P[_P_SPEED_TC]
-    high = P[_P_MAX_ACCEL]
-    low = -high
-    accel_dem = low if low > accel_dem else accel_dem
-    accel_dem = high if high < accel_dem else accel_dem
-    spe_rate_dem, ske_rate_dem = g * climb_dem, speed * accel_dem
-    spe_rate, ske_rate = g * climb_rate, speed * v_rate
-    ste_rate_dem = spe_rate_dem + ske_rate_dem
-    ste_rate_error = ste_rate_dem - (spe_rate + ske_rate)
-    low, high = P[_P_THROTTLE_MIN], P[_P_THROTTLE_MAX]
-    underspeed = airspeed < min_airspeed
-    if underspeed:
-        raw_throttle = high
-    else:
-        raw_throttle = (
-            P[_P_TRIM_THROTTLE]
-            + P[_P_THROTTLE_FF] * ste_rate_dem
-            + P[_P_THROTTLE_KP] * ste_rate_error
-            + throttle_integrator
-            + P[_P_TURN_THROTTLE_FF] * turn
-        )
-    throttle = low if low > raw_throttle else raw_throttle
-    throttle = high if high < throttle else throttle
-    increment = P[_P_THROTTLE_KI] * ste_rate_error * dt_s
-    if not (
-        (raw_throttle >= high and increment > 0.0) or (raw_throttle <= low and increment < 0.0)
-    ):
-        throttle_integrator += increment
-        throttle_integrator = -1.0 if throttle_integrator < -1.0 else throttle_integrator
-        throttle_integrator = 1.0 if throttle_integrator > 1.0 else throttle_integrator
-    weight = 2.0 if underspeed else P[_P_SPEED_WEIGHT]
-    seb_rate_dem = spe_rate_dem * (2.0 - weight) - ske_rate_dem * weight
-    seb_rate = spe_rate * (2.0 - weight) - ske_rate * weight
-    seb_rate_error = seb_rate_dem - seb_rate
-    gain = 1.0 / (g * speed)
-    if not pitch_integrator_started:
-        pitch_integrator = pitch - gain * seb_rate_dem
-    raw_pitch = pitch_integrator + gain * (seb_rate_dem + P[_P_PITCH_DAMPING] * seb_rate_error)
-    low, high = P[_P_PITCH_MIN], P[_P_PITCH_MAX]
-    pitch_cmd = low if low > raw_pitch else raw_pitch
-    pitch_cmd = high if high < pitch_cmd else pitch_cmd
-    increment = P[_P_TECS_PITCH_KI] * gain * seb_rate_error * dt_s
-    if not ((raw_pitch >= high and increment > 0.0) or (raw_pitch <= low and increment < 0.0)):
-        limit = high - low
-        pitch_integrator += increment
-        pitch_integrator = -limit if -limit > pitch_integrator else pitch_integrator
-        pitch_integrator = limit if limit < pitch_integrator else pitch_integrator
-    # --- attitude_step(bank_cmd, pitch_cmd, throttle)
-    error = bank_cmd_rad - roll
-    raw = P[_P_ROLL_KP] * error + roll_integrator - P[_P_ROLL_KD] * p_radps
-    aileron = -1.0 if raw < -1.0 else raw
-    aileron = 1.0 if aileron > 1.0 else aileron
-    increment = P[_P_ROLL_KI] * error * dt_s
-    if not ((raw >= 1.0 and increment > 0.0) or (raw <= -1.0 and increment < 0.0)):
-        limit = P[_P_ROLL_INTEGRATOR_MAX]
-        roll_integrator += increment
-        roll_integrator = -limit if -limit > roll_integrator else roll_integrator
-        roll_integrator = limit if limit < roll_integrator else roll_integrator
-    error = pitch_cmd - pitch
-    raw = (
-        P[_P_TRIM_ELEVATOR]
-        + P[_P_PITCH_KP] * error
-        + elevator_integrator
-        - P[_P_PITCH_KD] * q_radps
-        + P[_P_PITCH_TURN_FF] * (1.0 / cos_bank - 1.0)
+    """``_tecs_law``, then ``_attitude_law`` on its pitch and throttle."""
+    tecs, state = _tecs_law(
+        P,
+        alt_cmd_m,
+        airspeed_cmd_mps,
+        alt_m,
+        airspeed,
+        climb_rate,
+        pitch,
+        throttle_integrator,
+        pitch_integrator,
+        pitch_integrator_started,
+        v_f,
+        v_rate,
+        turn,
+        dt_s,
     )
-    elevator = -1.0 if raw < -1.0 else raw
-    elevator = 1.0 if elevator > 1.0 else elevator
-    increment = P[_P_PITCH_KI] * error * dt_s
-    if not ((raw >= 1.0 and increment > 0.0) or (raw <= -1.0 and increment < 0.0)):
-        limit = P[_P_PITCH_INTEGRATOR_MAX]
-        elevator_integrator += increment
-        elevator_integrator = -limit if -limit > elevator_integrator else elevator_integrator
-        elevator_integrator = limit if limit < elevator_integrator else elevator_integrator
-    speed = MIN_CONTROL_AIRSPEED_MPS if airspeed < MIN_CONTROL_AIRSPEED_MPS else airspeed
-    coordinated = g * tan_bank * cos_pitch / speed
-    rudder = -P[_P_YAW_DAMPER_KD] * (r_radps - coordinated) + P[_P_RUDDER_AILERON_FF] * aileron
-    rudder = -1.0 if rudder < -1.0 else rudder
-    rudder = 1.0 if rudder > 1.0 else rudder
-    low, high = P[_P_THROTTLE_MIN], P[_P_THROTTLE_MAX]
-    flown = low if low > throttle else throttle
-    flown = high if high < flown else flown
-    return (
-        (pitch_cmd, throttle, climb_dem, accel_dem, ste_rate_error, seb_rate_error),
-        (throttle_integrator, pitch_integrator, v_f, v_rate),
-        (aileron, elevator, rudder, flown),
-        (roll_integrator, elevator_integrator),
+    surfaces, attitude = _attitude_law(
+        P,
+        bank_cmd_rad,
+        tecs[0],
+        tecs[1],
+        roll,
+        pitch,
+        rates,
+        airspeed,
+        roll_integrator,
+        elevator_integrator,
+        cos_bank,
+        tan_bank,
+        cos_pitch,
+        dt_s,
     )
+    return tecs, state, surfaces, attitude
