@@ -105,7 +105,7 @@ NAV_TIME_TOLERANCE_S = 1e-9
 # The modes the altitude floor and the GPS-loss hold guard.
 FLOOR_MODES = frozenset({Mode.AUTO, Mode.RTL, Mode.LOITER, Mode.GUIDED})
 # (module-level names for the update's hot path: a global look-up, not two attributes)
-_atan, _atan2, _cos, _hypot = math.atan, math.atan2, math.cos, math.hypot
+_atan2, _hypot = math.atan2, math.hypot
 _LAND = NavKind.LAND
 # A named tuple built from a tuple of all its fields, at half the cost of calling the class.
 _new_tuple = tuple.__new__
@@ -207,9 +207,6 @@ class Autopilot:
         self._nav_forced = True
         self._nav_target: NavTarget | None = None
         self._nav_guide: tuple[NavTarget, GuidanceOutput] | None = None
-        # control.fused_params of these params (packed again when the params are replaced)
-        self._fused_params_of = params
-        self._fused_params = control.fused_params(params)
         if home is not None:
             self._make_executor(home)
 
@@ -387,34 +384,19 @@ class Autopilot:
                 if navigate or held is None or held[0] is not target:
                     held = self._nav_guide = (target, self._guide(target, estimate, position))
                 guide = held[1]  # (the lateral acceleration held between navigations)
-                # (control.bank_for_lateral_accel_rad inlined: the same arithmetic)
-                bank = _atan(
-                    guide.lateral_accel_mps2 * _cos(estimate.pitch_rad) / STANDARD_GRAVITY_MPS2
-                )
-                limit = p.max_bank_rad
-                bank = -limit if -limit > bank else bank
-                bank = limit if limit < bank else bank
+                bank = control.bank_for_lateral_accel_rad(guide.lateral_accel_mps2, estimate, p)
                 alt_cmd = target.alt_rel_m
             else:
                 guide, bank, alt_cmd = self._gps_hold(estimate, dt_s)
                 phase = "gps-hold"
                 self._nav_guide = None  # (L1 afresh after the hold)
-            # (``_airspeed_cmd`` inlined)
-            speed_cmd = self._airspeed_override_mps
-            if speed_cmd is None:
-                executor = self.executor
-                speed_cmd = executor.airspeed_cmd_mps if executor is not None else None
-                if speed_cmd is None:
-                    speed_cmd = p.cruise_airspeed_mps
+            speed_cmd = self._airspeed_cmd()
             if p.min_alt_rel_m > 0.0 and self.mode in FLOOR_MODES:
                 # no altitude below the floor is asked for; below it, climb first
                 alt_cmd = max(alt_cmd, p.min_alt_rel_m + p.min_alt_margin_m)
                 if failsafes.below_floor:
                     bank = 0.0
                     phase = "floor"
-            if self._fused_params_of is not p:  # (new params: packed again)
-                self._fused_params = control.fused_params(p)
-                self._fused_params_of = p
             # control.tecs_step, then control.attitude_step on its pitch and throttle
             tecs_out, self._tecs, controls, self._attitude = control.tecs_attitude_step(
                 alt_cmd,
@@ -424,29 +406,11 @@ class Autopilot:
                 estimate,
                 self._tecs,
                 self._attitude,
-                self._fused_params,
+                control.packed_params(p),
                 dt_s,
             )
             pitch = tecs_out[0]  # (.pitch_rad)
-            self.status = _new_tuple(
-                AutopilotStatus,
-                (
-                    now,
-                    self.mode,
-                    target,
-                    guide,
-                    bank,
-                    pitch,
-                    alt_cmd,
-                    speed_cmd,
-                    tecs_out,
-                    controls,
-                    in_air,
-                    phase,
-                ),
-            )
-            return controls
-        if takeoff is not None:
+        elif takeoff is not None:
             out = takeoff_step(takeoff, estimate, position, self._attitude, p, dt_s)
             self._attitude = out.attitude
             self._takeoff = out.state
@@ -469,19 +433,22 @@ class Autopilot:
         else:  # stick modes (no target)
             controls, tecs_out, bank, pitch = self._stick_controls(estimate, dt_s)
             guide, alt_cmd, speed_cmd = None, position.alt_rel_m, estimate.airspeed_mps
-        self.status = AutopilotStatus(
-            now,
-            self.mode,
-            target,
-            guide,
-            bank,
-            pitch,
-            alt_cmd,
-            speed_cmd,
-            tecs_out,
-            controls,
-            in_air,
-            phase,
+        self.status = _new_tuple(
+            AutopilotStatus,
+            (
+                now,
+                self.mode,
+                target,
+                guide,
+                bank,
+                pitch,
+                alt_cmd,
+                speed_cmd,
+                tecs_out,
+                controls,
+                in_air,
+                phase,
+            ),
         )
         return controls
 
