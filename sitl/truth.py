@@ -117,9 +117,27 @@ TruthFields = tuple[
 def truth_fields(x: np.ndarray, u: np.ndarray, a: np.ndarray, e: np.ndarray) -> TruthFields:
     """Truth's fields after time_s, in order, in one call (lat, lon still in rad)."""
     force, velocity, pressure, temperature, density, airspeed, impact = _measurable(x, u, a, e)
+    air = (velocity, pressure, temperature, density, airspeed, impact)
+    return _fields(x, e, force, (x[X_P], x[X_Q], x[X_R]), air)
+
+
+@kernel
+def _fields(
+    x: np.ndarray,
+    e: np.ndarray,
+    force: tuple[float, float, float],
+    rates: tuple[float, float, float],
+    air: tuple[tuple[float, float, float], float, float, float, float, float],
+) -> TruthFields:
+    """TruthFields of state x in environment e with the IMU's ``force`` and ``rates``.
+
+    ``air``: ``_air_data``'s (velocity, pressure, temperature, density, airspeed,
+    impact pressure).
+    """
+    velocity, pressure, temperature, density, airspeed, impact = air
     return (
         force,
-        (x[X_P], x[X_Q], x[X_R]),
+        rates,
         (x[X_Q0], x[X_Q1], x[X_Q2], x[X_Q3]),
         x[X_LAT],
         x[X_LON],
@@ -156,29 +174,14 @@ def interval_truth_fields(
     mean of the kinematic terms: U' = f + (V R - W Q + g_x) and likewise
     (sitl.rigid_body), so no evaluation of the loads.
     """
-    velocity, pressure, temperature, density, airspeed, impact = _air_data(x, e)
     span = n * dt
     force = (
         (x[X_U] - sums[S_U0]) / span - sums[S_KX] / n,
         (x[X_V] - sums[S_V0]) / span - sums[S_KY] / n,
         (x[X_W] - sums[S_W0]) / span - sums[S_KZ] / n,
     )
-    return (
-        force,
-        (sums[S_P] / n, sums[S_Q] / n, sums[S_R] / n),
-        (x[X_Q0], x[X_Q1], x[X_Q2], x[X_Q3]),
-        x[X_LAT],
-        x[X_LON],
-        x[X_ALT],
-        velocity,
-        pressure,
-        temperature,
-        density,
-        airspeed,
-        impact,
-        (e[E_WIND_N], e[E_WIND_E], e[E_WIND_D]),
-        e[E_GROUND_ALT],
-    )
+    rates = (sums[S_P] / n, sums[S_Q] / n, sums[S_R] / n)
+    return _fields(x, e, force, rates, _air_data(x, e))
 
 
 @dataclass(frozen=True, slots=True)
