@@ -24,7 +24,6 @@ where the time goes, by module and by function.
 
 import argparse
 import cProfile
-import math
 import os
 import pstats
 import statistics
@@ -41,15 +40,13 @@ from rich.table import Table
 
 from sitl import jit
 from sitl.aircraft import load_aircraft
-from sitl.autopilot.flight import FlightResult, fly_mission
+from sitl.autopilot.flight import FlightResult, fly_mission, trimmed_air_start
 from sitl.autopilot.guidance import LocalFrame
 from sitl.autopilot.mission import MissionItem
 from sitl.autopilot.mission_files import load_mission
 from sitl.autopilot.params import params_for
-from sitl.environment import Environment
 from sitl.simulation import SITL_DT_S
 from sitl.state import Controls
-from sitl.trim import trim
 from sitl.world import WorldConfig
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -74,25 +71,10 @@ def mission_world(
     mission = load_mission(path)
     home = mission.local_frame()
     aircraft = load_aircraft("c172")
-    params = params_for(aircraft.name)
-    first = mission.items[0]
-    north, east = home.to_ne(first.lat_deg, first.lon_deg)
-    cruise = trim(
-        aircraft,
-        Environment(),
-        alt_m=home.alt_msl_m + first.alt_m,
-        airspeed_mps=params.cruise_airspeed_mps,
-        lat_deg=home.lat_deg,
-        lon_deg=home.lon_deg,
-        heading_deg=math.degrees(math.atan2(east, north)) % 360.0,
+    world, controls = trimmed_air_start(
+        mission.items, home, aircraft, params_for(aircraft.name), seed=SEED
     )
-    world = WorldConfig(
-        aircraft=aircraft,
-        environment=Environment(ground_alt_m=home.alt_msl_m),
-        start=cruise.state,
-        seed=SEED,
-    )
-    return world, mission.items, home, cruise.controls
+    return world, mission.items, home, controls
 
 
 def fly(seconds: float, use_truth: bool) -> FlightResult:

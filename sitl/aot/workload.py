@@ -15,7 +15,6 @@ as plain Python in AOT mode (sitl.jit).
 import argparse
 import contextlib
 import io
-import math
 import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -54,36 +53,17 @@ class Part:
 def _air_start_mission(directory: Path, use_truth: bool, **world: object) -> None:
     """The book scenario's first legs from a trimmed air start (as benchmarks/bench_mission.py)."""
     from sitl.aircraft import load_aircraft
-    from sitl.autopilot.flight import fly_mission
+    from sitl.autopilot.flight import fly_mission, trimmed_air_start
     from sitl.autopilot.mission_files import load_mission
     from sitl.autopilot.params import params_for
-    from sitl.environment import Environment
-    from sitl.trim import trim
-    from sitl.world import WorldConfig
 
     path = directory / "book.waypoints"
     path.write_text(BOOK_SCENARIO_WPL)
     mission = load_mission(path)
     home = mission.local_frame()
     aircraft = load_aircraft("c172")
-    params = params_for(aircraft.name)
-    first = mission.items[0]
-    north, east = home.to_ne(first.lat_deg, first.lon_deg)
-    cruise = trim(
-        aircraft,
-        Environment(),
-        alt_m=home.alt_msl_m + first.alt_m,
-        airspeed_mps=params.cruise_airspeed_mps,
-        lat_deg=home.lat_deg,
-        lon_deg=home.lon_deg,
-        heading_deg=math.degrees(math.atan2(east, north)) % 360.0,
-    )
-    config = WorldConfig(
-        aircraft=aircraft,
-        environment=Environment(ground_alt_m=home.alt_msl_m),
-        start=cruise.state,
-        seed=SEED,
-        **world,  # type: ignore[arg-type]
+    config, controls = trimmed_air_start(
+        mission.items, home, aircraft, params_for(aircraft.name), seed=SEED, **world
     )
     fly_mission(
         config,
@@ -91,7 +71,7 @@ def _air_start_mission(directory: Path, use_truth: bool, **world: object) -> Non
         use_truth=use_truth,
         duration_s=AIR_FLIGHT_S,
         home=home,
-        initial_controls=cruise.controls,
+        initial_controls=controls,
     )
 
 

@@ -28,20 +28,23 @@ import time
 from array import array
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
 from sitl import frames
+from sitl.aircraft import AircraftProfile
 from sitl.autopilot.autopilot import Autopilot, AutopilotEvent, AutopilotStatus, Mode
 from sitl.autopilot.estimator import Estimate, Estimator, EstimatorConfig
 from sitl.autopilot.guidance import LocalFrame
 from sitl.autopilot.mission import MissionItem, NavKind, NavTarget
 from sitl.autopilot.params import AutopilotParams, params_for
+from sitl.environment import Environment
 from sitl.jit import kernel
 from sitl.outputs import O_ALPHA
 from sitl.simulation import CrashError, NonFiniteStateError
 from sitl.state import Controls
+from sitl.trim import trim
 from sitl.truth import Truth
 from sitl.world import Event, World, WorldConfig
 
@@ -269,6 +272,41 @@ def _cross_track(
         cn, ce = target.target_ne_m
         return math.hypot(north - cn, east - ce) - target.radius_m, 0.0
     return math.nan, 0.0
+
+
+def trimmed_air_start(
+    items: Sequence[MissionItem],
+    home: LocalFrame,
+    aircraft: AircraftProfile,
+    params: AutopilotParams,
+    seed: int = 0,
+    **world: Any,
+) -> tuple[WorldConfig, Controls]:
+    """(world, trim controls) of an air start at the first item's altitude above home.
+
+    The aircraft trimmed at its cruise airspeed in ISA air over ``home``, heading to
+    the first item; the ground flat at the home's elevation; ``world``: more
+    WorldConfig fields.
+    """
+    first = items[0]
+    north, east = home.to_ne(first.lat_deg, first.lon_deg)
+    cruise = trim(
+        aircraft,
+        Environment(),
+        alt_m=home.alt_msl_m + first.alt_m,
+        airspeed_mps=params.cruise_airspeed_mps,
+        lat_deg=home.lat_deg,
+        lon_deg=home.lon_deg,
+        heading_deg=math.degrees(math.atan2(east, north)) % 360.0,
+    )
+    config = WorldConfig(
+        aircraft=aircraft,
+        environment=Environment(ground_alt_m=home.alt_msl_m),
+        start=cruise.state,
+        seed=seed,
+        **world,
+    )
+    return config, cruise.controls
 
 
 def default_start_controls(config: WorldConfig, params: AutopilotParams) -> Controls:
