@@ -61,6 +61,7 @@ from bridge.hil_decode import (
     hil_state,
     sensor_readings,
 )
+from bridge.link_parts import Counters, FrameBuffer
 from sitl.actuators import N_CHANNELS, channels_from_controls
 from sitl.aircraft import AircraftProfile
 from sitl.autopilot.autopilot import Autopilot, Mode
@@ -314,7 +315,7 @@ class HilAutopilot:
 
 
 @dataclass
-class ClientStats:
+class ClientStats(Counters):
     """Counters of one session."""
 
     hil_sensor: int = 0
@@ -324,20 +325,6 @@ class ClientStats:
     acks: int = 0
     malformed: int = 0
     foreign: int = 0
-
-    def line(self) -> str:
-        """One ``name=value`` line of every counter."""
-        return " ".join(f"{k}={v}" for k, v in vars(self).items())
-
-
-class _Sink:
-    """The file pymavlink writes to: the frames, sent at once by the client."""
-
-    def __init__(self) -> None:
-        self.frames: list[bytes] = []
-
-    def write(self, data: bytes) -> None:
-        self.frames.append(data)
 
 
 def connect(host: str, port: int, timeout_s: float) -> socket.socket:
@@ -377,7 +364,7 @@ class HilClient:
         """Speak MAVLink 2 (common) as PX4 (system 1, component 1) on ``sock``."""
         self.sock = sock
         self.pilot = pilot
-        self._sink = _Sink()
+        self._sink = FrameBuffer()
         self.mav = mavlink.MAVLink(
             self._sink, srcSystem=PX4_SYSTEM_ID, srcComponent=PX4_COMPONENT_ID
         )

@@ -36,6 +36,7 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from bridge import hil_codec
 from bridge.hil_messages import HIL_GPS_ORDER, HIL_SENSOR_ORDER, HIL_STATE_QUATERNION_ORDER
+from bridge.link_parts import Counters, FrameBuffer
 
 BASE_PORT = 4560  # PX4 instance N connects to 4560 + N
 SIM_SYSTEM_ID = 1  # the simulator speaks for the vehicle PX4 flies (PX4 SITL uses sysid 1)
@@ -124,7 +125,7 @@ class Px4DisconnectedError(ConnectionError):
 
 
 @dataclass
-class LinkStats:
+class LinkStats(Counters):
     """Counters of one session."""
 
     hil_sensor_sent: int = 0
@@ -138,20 +139,6 @@ class LinkStats:
     refused_connections: int = 0
     rejected_controls: int = 0
     lockstep_timeouts: int = 0
-
-    def line(self) -> str:
-        """One ``name=value`` line of every counter."""
-        return " ".join(f"{k}={v}" for k, v in vars(self).items())
-
-
-class _Sink:
-    """The file pymavlink writes encoded frames to: a buffer, sent by ``Px4Link.flush``."""
-
-    def __init__(self) -> None:
-        self.frames: list[bytes] = []
-
-    def write(self, data: bytes) -> None:
-        self.frames.append(data)
 
 
 class Px4Link:
@@ -177,7 +164,7 @@ class Px4Link:
         return link
 
     def _setup(self) -> None:
-        self._sink = _Sink()
+        self._sink = FrameBuffer()
         self.mav = mavlink.MAVLink(
             self._sink, srcSystem=SIM_SYSTEM_ID, srcComponent=SIM_COMPONENT_ID
         )

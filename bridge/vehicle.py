@@ -35,6 +35,7 @@ from dataclasses import dataclass
 from typing import Any, ClassVar
 
 from bridge import vehicle_telemetry as telemetry
+from bridge.link_parts import Counters
 from bridge.mavlink_endpoints import Endpoint, Peer, mavlink, open_endpoints
 from bridge.mavlink_signing import Signer, SigningConfig
 from bridge.mission_protocol import MissionHost, MissionProtocol
@@ -116,7 +117,7 @@ GCS_COMPID = 190
 
 
 @dataclass
-class VehicleStats:
+class VehicleStats(Counters):
     """Counters of the vehicle's links."""
 
     received: int = 0
@@ -129,10 +130,6 @@ class VehicleStats:
     signature_rejected: int = 0  # unsigned or badly signed frames on a signed link
     statustexts: int = 0
     errors: int = 0  # messages whose handling failed (dropped, with a STATUSTEXT)
-
-    def line(self) -> str:
-        """One ``name=value`` line of every counter."""
-        return " ".join(f"{k}={v}" for k, v in vars(self).items())
 
 
 class PeerState:
