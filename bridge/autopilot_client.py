@@ -321,6 +321,7 @@ class ClientStats(Counters):
     hil_sensor: int = 0
     hil_gps: int = 0
     hil_state: int = 0
+    first_state_step: int = 0  # the HIL_SENSOR count at the first HIL_STATE (0: none yet)
     answers: int = 0
     acks: int = 0
     malformed: int = 0
@@ -449,6 +450,8 @@ class HilClient:
                 self._orphans.append(gps)
         elif kind == "HIL_STATE_QUATERNION":
             self.stats.hil_state += 1
+            if not self.stats.first_state_step:
+                self.stats.first_state_step = self.stats.hil_sensor
             try:
                 state = hil_state(message)
             except HilDecodeError:  # (a null quaternion): counted and dropped

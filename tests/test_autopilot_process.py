@@ -288,8 +288,11 @@ def test_every_sensor_is_answered_once_in_lockstep_without_a_timeout(flights):
     assert run.summary["acks"] == [
         [mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, mavlink.MAV_RESULT_ACCEPTED]
     ]
-    # a state with every step once the request was read (the first step or two without)
-    assert STEPS - 2 <= stats["hil_state_sent"] == client["hil_state"] < STEPS
+    # a state with every step from the one that followed the request's reading (how many
+    # steps went before it depends on when the client's request came in)
+    first = client["first_state_step"]
+    assert 1 < first < STEPS
+    assert stats["hil_state_sent"] == client["hil_state"] == STEPS - first + 1
     assert client["hil_gps"] == stats["hil_gps_sent"] == pytest.approx(FLIGHT_S * 10, abs=2)
     assert any("duration reached at t = 150.000 s" in line for line in run.sim_lines)
 
