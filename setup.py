@@ -20,7 +20,7 @@ from setuptools.command.build_py import build_py
 from setuptools.dist import Distribution
 
 ROOT = Path(__file__).resolve().parent
-FAILED_MARKER = "BUILD-FAILED.txt"  # read by sitl.jit.describe (python -m sitl.aot status)
+FAILED_MARKER = "BUILD-FAILED.txt"  # read by sitl.compile.jit.describe (python -m sitl.aot status)
 
 
 class BuildPyWithKernels(build_py):

@@ -2,20 +2,20 @@
 
 Flies the default mission (missions/book-scenario.plan: an air start 1000 m above
 Albuquerque, the 20 km pentagon, RTL and loiter) with
-``sitl.autopilot.flight.fly_mission`` for --seconds of simulated time, twice: on the
+``sitl.autopilot.flight.loop.fly_mission`` for --seconds of simulated time, twice: on the
 sensors and the estimator (the target: 300x real time, a 10-minute mission in under
 2 s), and on ground truth (the sensors sampled but not read, no estimator). The
 physics runs at 250 Hz; the autopilot at its loop rate (SCHED_LOOP_RATE, 50 Hz), its
 navigation at 10 Hz, and between two updates the world flies the held controls in
 one batch of five physics steps, the sensors sampled at the batch's end (the IMU
-integrating over it): sitl.autopilot.flight. In the same run, rounds
+integrating over it): sitl.autopilot.flight.loop. In the same run, rounds
 interleaved (the machines are shared and noisy: only ratios measured together mean
 anything), the JSBSim reference loop of benchmarks/bench_physics.py (c172p
 ``fdm.run()`` at its 120 Hz, physics only) over the same simulated time. Then the
 memory figure: the README's main job, ``sitl fly --mission
 missions/book-scenario.plan --speed max``, as a child process, its peak RSS
 (``os.wait4``'s ru_maxrss) held against 150 MB, on the kernels pip install compiled
-ahead of time (sitl/jit.py: no numba loaded) and, for comparison, on numba's JIT
+ahead of time (sitl/compile/jit.py: no numba loaded) and, for comparison, on numba's JIT
 (``SITL_AOT=0``, from the disk cache this process has just filled); and (--profile)
 where the time goes, by module and by function.
 
@@ -38,16 +38,16 @@ from bench_physics import jsbsim_cruise
 from rich.console import Console
 from rich.table import Table
 
-from sitl import jit
-from sitl.aircraft import load_aircraft
-from sitl.autopilot.flight import FlightResult, fly_mission, trimmed_air_start
-from sitl.autopilot.guidance import LocalFrame
-from sitl.autopilot.mission import MissionItem
-from sitl.autopilot.mission_files import load_mission
+from sitl.autopilot.control.guidance import LocalFrame
+from sitl.autopilot.flight.loop import FlightResult, fly_mission, trimmed_air_start
+from sitl.autopilot.mission.executor import MissionItem
+from sitl.autopilot.mission.files import load_mission
 from sitl.autopilot.params import params_for
-from sitl.simulation import SITL_DT_S
-from sitl.state import Controls
-from sitl.world import WorldConfig
+from sitl.compile import jit
+from sitl.model.state import Controls
+from sitl.profile.aircraft import load_aircraft
+from sitl.sim.simulation import SITL_DT_S
+from sitl.sim.world import WorldConfig
 
 ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_MISSION = ROOT / "missions" / "book-scenario.plan"
@@ -118,7 +118,7 @@ def peak_rss_mb(kernels: str) -> float:
     """
     env = {**os.environ, "SITL_AOT": "1" if kernels == "aot" else "0"}
     with tempfile.TemporaryDirectory() as tmp:
-        command = [sys.executable, "-m", "sitl.cli", "fly", "--mission", str(DEFAULT_MISSION)]
+        command = [sys.executable, "-m", "bridge.cli", "fly", "--mission", str(DEFAULT_MISSION)]
         command += ["--speed", "max", "--summary", str(Path(tmp) / "summary.json")]
         child = subprocess.Popen(
             command, cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE

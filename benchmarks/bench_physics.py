@@ -20,11 +20,11 @@ import numpy as np
 from rich.console import Console
 from rich.table import Table
 
-from sitl.aircraft import load_aircraft
-from sitl.environment import Environment
-from sitl.integrators import INTEGRATOR_EULER, INTEGRATOR_RK4
-from sitl.simulation import SITL_DT_S, Simulation, SimulationConfig, advance, advance_many
-from sitl.trim import trim
+from sitl.environment.conditions import Environment
+from sitl.model.integrators import INTEGRATOR_EULER, INTEGRATOR_RK4
+from sitl.profile.aircraft import load_aircraft
+from sitl.sim.simulation import SITL_DT_S, Simulation, SimulationConfig, advance, advance_many
+from sitl.sim.trim import trim
 
 KNOTS_44_MPS = 85.53  # 44 m/s in knots, the book's cruise
 

@@ -60,10 +60,10 @@ from rich.console import Console
 from rich.table import Table
 
 if TYPE_CHECKING:
-    from bridge.px4_run import FlyRequest
+    from bridge.px4.run import FlyRequest
 
 TARGET_STEPS_PER_S = 25_000.0  # 100 x real time at 250 Hz
-SITL_DT_S = 0.004  # the lockstep step (sitl.simulation.SITL_DT_S)
+SITL_DT_S = 0.004  # the lockstep step (sitl.sim.simulation.SITL_DT_S)
 HIL_SENSOR_ID = 107
 PX4_SYSTEM_ID, PX4_COMPONENT_ID = 1, 1
 ANSWERS = 64  # different HIL_ACTUATOR_CONTROLS the peer cycles through
@@ -225,8 +225,8 @@ class _StartPeer(io.TextIOBase):
 
 
 def _request(seconds: float) -> "FlyRequest":  # (imported from the tree measured)
-    from bridge.px4_run import FlyRequest
-    from sitl.aircraft import load_aircraft
+    from bridge.px4.run import FlyRequest
+    from sitl.profile.aircraft import load_aircraft
 
     return FlyRequest(
         aircraft=load_aircraft("c172"),
@@ -240,7 +240,7 @@ def _request(seconds: float) -> "FlyRequest":  # (imported from the tree measure
 
 def one_run(seconds: float, peer: list[str], profiler: cProfile.Profile | None) -> dict:
     """Wall and CPU time per step of one lockstep session of ``seconds`` simulated."""
-    from bridge.px4_run import fly
+    from bridge.px4.run import fly
 
     out = _StartPeer(peer)
     if profiler is not None:
@@ -271,12 +271,12 @@ class _ReplayedSimulation:
 class ReplayedWorld:
     """A World whose step costs nothing: it hands out the steps a real one recorded.
 
-    Run through the lockstep loop (bridge.px4_run._loop) it measures everything but
+    Run through the lockstep loop (bridge.px4.run._loop) it measures everything but
     the physics and the sensors: what is left of the step for World.step.
     """
 
     def __init__(self, seconds: float) -> None:
-        from bridge.px4_run import build_world
+        from bridge.px4.run import build_world
 
         world, controls = build_world(_request(seconds))
         self.config = world.config
@@ -300,9 +300,9 @@ class ReplayedWorld:
 
 def replayed_run(seconds: float, peer: list[str]) -> tuple[float, float]:
     """(wall, CPU) [us] per step of the lockstep loop with World.step replayed."""
-    from bridge.px4_link import Px4Link
-    from bridge.px4_run import _loop
-    from sitl.state import Controls
+    from bridge.px4.link import Px4Link
+    from bridge.px4.run import _loop
+    from sitl.model.state import Controls
 
     world = ReplayedWorld(seconds)
     request = _request(seconds)
@@ -331,7 +331,7 @@ def step_frames() -> bytes:
 
 def floors(peer: list[str], exchanges: int) -> dict:
     """Per step: bare exchange (wall, CPU), World.step alone (CPU), World.step + exchange."""
-    from bridge.px4_run import build_world
+    from bridge.px4.run import build_world
 
     world, controls = build_world(_request(1.0))
     for _ in range(300):
@@ -377,7 +377,7 @@ def floors(peer: list[str], exchanges: int) -> dict:
 
 def warm_up() -> None:
     """Compile (or load) every kernel the loop calls, so that no compilation is timed."""
-    from bridge.px4_run import build_world
+    from bridge.px4.run import build_world
 
     world, controls = build_world(_request(1.0))
     for _ in range(300):

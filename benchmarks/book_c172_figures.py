@@ -16,7 +16,7 @@ air density, V = sqrt(2 W / (rho S C_L0)), whatever the pitch, and
    radius of 800 m (outside the 700 m turn) the circuit's figures are met.
 
 This script computes those numbers from the profiles, checks the trimmable speeds
-with sitl.trim (the measured band), optionally flies both aircraft for 150 s at
+with sitl.sim.trim (the measured band), optionally flies both aircraft for 150 s at
 their commanded speeds (--fly), optionally flies book-c172 round the KAEG runway
 circuit (--runway: it lifts off at its level speed whatever the pitch, and its flare
 cannot reduce the sink: lift does not grow with alpha), prints a table and writes a
@@ -41,13 +41,13 @@ from rich.console import Console
 from rich.progress import Progress
 from rich.table import Table
 
-from sitl import atmosphere
-from sitl.aircraft import AircraftProfile, load_aircraft
-from sitl.autopilot.guidance import l1_distance_m
+from sitl.autopilot.control.guidance import l1_distance_m
 from sitl.autopilot.params import params_for
 from sitl.constants import STANDARD_GRAVITY_MPS2
-from sitl.environment import Environment
-from sitl.trim import TrimError, trim
+from sitl.environment import atmosphere
+from sitl.environment.conditions import Environment
+from sitl.profile.aircraft import AircraftProfile, load_aircraft
+from sitl.sim.trim import TrimError, trim
 
 ALBUQUERQUE_CIRCUIT_MSL_M = 2632.0  # 1000 m above the 1632 m KABQ field (issue 5)
 BOOK_CRUISE_MPS = 44.0  # the book's cruise, sea level
@@ -74,7 +74,7 @@ def lift_coefficient(aircraft: AircraftProfile, alpha_rad: float) -> float:
 
 
 def trimmable(aircraft: AircraftProfile, alt_m: float, speed_mps: float) -> bool:
-    """Whether sitl.trim finds steady level flight at this TAS and altitude."""
+    """Whether sitl.sim.trim finds steady level flight at this TAS and altitude."""
     try:
         trim(aircraft, Environment(), alt_m=alt_m, airspeed_mps=speed_mps)
     except TrimError:
@@ -87,9 +87,9 @@ def fly_level(profile: str, speed_cmd_mps: float, progress: Progress) -> np.ndar
 
     Rows: time [s], altitude above home [m], TAS [m/s] (truth, 1 Hz).
     """
-    from sitl.autopilot.flight import C_ALT, C_T, C_TAS, fly_mission
-    from sitl.autopilot.guidance import LocalFrame
-    from sitl.autopilot.mission import Command, MissionItem
+    from sitl.autopilot.control.guidance import LocalFrame
+    from sitl.autopilot.flight.loop import C_ALT, C_T, C_TAS, fly_mission
+    from sitl.autopilot.mission.executor import Command, MissionItem
 
     aircraft = load_aircraft(profile)
     home = LocalFrame(35.0844, -106.6504, ALBUQUERQUE_CIRCUIT_MSL_M - 1000.0)
@@ -98,7 +98,7 @@ def fly_level(profile: str, speed_cmd_mps: float, progress: Progress) -> np.ndar
     cruise = trim(aircraft, Environment(), alt_m=ALBUQUERQUE_CIRCUIT_MSL_M,
                   airspeed_mps=round(start_speed, 1), lat_deg=home.lat_deg,
                   lon_deg=home.lon_deg)  # fmt: skip
-    from sitl.world import WorldConfig
+    from sitl.sim.world import WorldConfig
 
     lat, lon = home.to_geodetic(20_000.0, 0.0)
     mission = [
@@ -127,13 +127,13 @@ def fly_runway(progress: Progress) -> tuple[list, list]:
     """
     from dataclasses import replace
 
-    from sitl import ground
-    from sitl.autopilot.flight import FlightLoop
-    from sitl.autopilot.guidance import LocalFrame
-    from sitl.autopilot.mission_files import load_mission
-    from sitl.state import Controls
-    from sitl.trim import steady_engine
-    from sitl.world import WorldConfig
+    from sitl.autopilot.control.guidance import LocalFrame
+    from sitl.autopilot.flight.loop import FlightLoop
+    from sitl.autopilot.mission.files import load_mission
+    from sitl.model import ground
+    from sitl.model.state import Controls
+    from sitl.sim.trim import steady_engine
+    from sitl.sim.world import WorldConfig
 
     plan = Path(__file__).resolve().parent.parent / "missions" / "kaeg-runway-circuit.plan"
     mission = load_mission(plan)
@@ -193,7 +193,7 @@ def main(argv: list[str] | None = None) -> int:
     cl_span = [lift_coefficient(book, math.radians(a)) for a in (-10.0, 15.0)]
     band = math.sqrt(cl_span[1] / cl_span[0])
 
-    # 2. measured: which speeds sitl.trim can fly level
+    # 2. measured: which speeds sitl.sim.trim can fly level
     measured: dict[str, list[tuple[float, float, bool]]] = {"book-c172": [], "c172": []}
     with Progress(console=console, transient=True) as progress:
         task = progress.add_task("trim sweep", total=2 * len(TRIM_SPEEDS_MPS) * 2)
@@ -281,7 +281,7 @@ def main(argv: list[str] | None = None) -> int:
     ax.axvline(BOOK_CRUISE_MPS, color="grey", ls="--", label="the book's 44 m/s cruise")
     ax.axhline(ALBUQUERQUE_CIRCUIT_MSL_M, color="grey", ls=":", label="circuit altitude")
     ax.set(xlabel="true airspeed [m/s]", ylabel="altitude MSL [m]",
-           title="level flight (markers: sitl.trim, green level, red none;\n"
+           title="level flight (markers: sitl.sim.trim, green level, red none;\n"
            "filled book-c172, open c172)")  # fmt: skip
     ax.legend(fontsize=8)
     ax = axes[1, 0]

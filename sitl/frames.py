@@ -7,7 +7,7 @@ yaw psi (true heading, clockwise from north), applied in the order psi, theta, p
 
 import math
 
-from sitl.jit import kernel
+from sitl.compile.jit import kernel
 
 # Gain of the norm correction [1/s]: slow against the body rates, fast against drift.
 QUATERNION_NORM_GAIN_PER_S = 1.0

@@ -2,9 +2,9 @@
 
 A frozen dataclass's own ``__init__`` calls ``object.__setattr__`` once per field
 (~0.3 us for two fields, ~1.5 us for twelve, ~4 us for the fifteen of
-sitl.truth.Truth); the constructor made here sets the slots through their
+sitl.model.truth.Truth); the constructor made here sets the slots through their
 descriptors: the same object (equal, same hash and repr) in about half the time or
-less. Used for the sensors' readings (sitl.sensors) and the truth (sitl.truth).
+less. Used for the sensors' readings (sitl.sensors) and the truth (sitl.model.truth).
 A neutral module, so that both can import it without an import cycle.
 """
 

@@ -8,15 +8,15 @@ of it, RK4 at 250 Hz, light turbulence, seed 3; the test's recorder sees every s
 
 from dataclasses import replace
 
-from bridge.recorder import TlogRecorder
-from sitl.aircraft import load_aircraft
-from sitl.autopilot.flight import FlightLoop
-from sitl.autopilot.guidance import LocalFrame
-from sitl.autopilot.mission import MissionItem
-from sitl.environment import Environment
-from sitl.trim import trim
-from sitl.wind import SteadyWind
-from sitl.world import WorldConfig
+from bridge.recording.recorder import TlogRecorder
+from sitl.autopilot.control.guidance import LocalFrame
+from sitl.autopilot.flight.loop import FlightLoop
+from sitl.autopilot.mission.executor import MissionItem
+from sitl.environment.conditions import Environment
+from sitl.environment.wind import SteadyWind
+from sitl.profile.aircraft import load_aircraft
+from sitl.sim.trim import trim
+from sitl.sim.world import WorldConfig
 
 EPOCH_US = 1_767_225_600_000_000  # 2026-01-01T00:00:00Z
 FIELD_M = 1779.0

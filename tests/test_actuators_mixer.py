@@ -1,4 +1,4 @@
-"""sitl.actuators.ChannelMixer gives controls_from_channels' Controls, bit for bit, faster."""
+"""sitl.profile.actuators.ChannelMixer gives controls_from_channels' Controls, bit for bit."""
 
 import math
 import random
@@ -6,7 +6,7 @@ import struct
 
 import pytest
 
-from sitl.actuators import (
+from sitl.profile.actuators import (
     ActuatorFunction,
     ActuatorMap,
     Channel,
@@ -14,7 +14,7 @@ from sitl.actuators import (
     NonFiniteControlsError,
     controls_from_channels,
 )
-from sitl.aircraft import load_aircraft
+from sitl.profile.aircraft import load_aircraft
 
 F = ActuatorFunction
 MAPS = [

@@ -5,9 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from sitl import aerodynamics
-from sitl.aircraft import ModelOptions, load_aircraft
-from sitl.layout import (
+from sitl.model import aerodynamics
+from sitl.model.layout import (
     A_CD0,
     A_CD_ALPHA,
     A_CD_ELEVATOR,
@@ -24,6 +23,7 @@ from sitl.layout import (
     A_CY_BETA,
     A_CY_RUDDER,
 )
+from sitl.profile.aircraft import ModelOptions, load_aircraft
 
 BOOK = load_aircraft("book-c172")
 RHO, V = 1.225, 44.0

@@ -5,14 +5,14 @@ import tomllib
 
 import pytest
 
-from sitl.aircraft import (
+from sitl.model.layout import A_CL0, A_ELEVATOR_MAX_UP, A_MASS, A_OPT_DAMPING, N_AIRCRAFT
+from sitl.profile.aircraft import (
     PROFILE_DIR,
     AircraftProfileError,
     list_aircraft,
     load_aircraft,
     parse_profile,
 )
-from sitl.layout import A_CL0, A_ELEVATOR_MAX_UP, A_MASS, A_OPT_DAMPING, N_AIRCRAFT
 
 
 def book_document() -> dict:
@@ -44,7 +44,7 @@ def test_book_profile_holds_the_books_values_in_si():
 
 
 def test_options_switch_terms_in_the_packed_vector():
-    from sitl.aircraft import ModelOptions
+    from sitl.profile.aircraft import ModelOptions
 
     book = load_aircraft("book-c172")
     assert book.pack()[A_OPT_DAMPING] == 1.0
@@ -109,7 +109,7 @@ def test_a_broken_file_names_itself(tmp_path):
 
 
 def test_both_profiles_spell_out_the_px4_1030_channel_map_as_data():
-    from sitl.actuators import ActuatorMap
+    from sitl.profile.actuators import ActuatorMap
 
     for name in ("c172", "book-c172"):
         profile = load_aircraft(name)

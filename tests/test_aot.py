@@ -1,4 +1,4 @@
-"""The AOT-compiled kernels (sitl.aot, sitl.jit): the same bits as the JIT, without numba.
+"""The AOT-compiled kernels (sitl.aot, sitl.compile.jit): the same bits as the JIT, without numba.
 
 The module is built once per test session into a temporary directory (about 30-80 s
 on this machine), unless the one in sitl/_aot was built from exactly these sources
@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pytest
 
-from sitl import jit
+from sitl.compile import jit
 
 ROOT = Path(__file__).resolve().parent.parent
 BUILD_TIMEOUT_S = 900.0  # wall: a cold build on a busy 2-core machine
@@ -29,15 +29,15 @@ RUN_TIMEOUT_S = 300.0
 FLIGHT = """
 import hashlib, json, math, sys
 import numpy as np
-from sitl import jit
-from sitl.aircraft import load_aircraft
-from sitl.autopilot.flight import fly_mission
-from sitl.autopilot.mission_files import load_mission
+from sitl.compile import jit
+from sitl.profile.aircraft import load_aircraft
+from sitl.autopilot.flight.loop import fly_mission
+from sitl.autopilot.mission.files import load_mission
 from sitl.autopilot.params import params_for
-from sitl.environment import Environment
-from sitl.faults import ScheduledFault
-from sitl.trim import trim
-from sitl.world import WorldConfig
+from sitl.environment.conditions import Environment
+from sitl.sim.faults import ScheduledFault
+from sitl.sim.trim import trim
+from sitl.sim.world import WorldConfig
 
 mission = load_mission("missions/book-scenario.plan")
 home = mission.local_frame()
@@ -63,12 +63,18 @@ print(json.dumps({"mode": jit.MODE, "numba": "numba" in sys.modules, "rows": len
 KERNELS = """
 import json, sys
 import numpy as np
-from sitl import dynamics, ground, integrators, jit, magnetic, simulation, truth
-from sitl.aircraft import load_aircraft
-from sitl.environment import Environment
-from sitl.state import Controls, State
-from sitl.trim import steady_engine
-from sitl.turbulence import DrydenTurbulence
+from sitl.model import dynamics
+from sitl.model import ground
+from sitl.model import integrators
+from sitl.compile import jit
+from sitl.environment import magnetic
+from sitl.sim import simulation
+from sitl.model import truth
+from sitl.profile.aircraft import load_aircraft
+from sitl.environment.conditions import Environment
+from sitl.model.state import Controls, State
+from sitl.sim.trim import steady_engine
+from sitl.environment.turbulence import DrydenTurbulence
 
 def flat(value):
     if isinstance(value, (tuple, list, np.ndarray)):
@@ -172,16 +178,16 @@ def test_every_kernel_has_an_export_but_those_python_never_calls(aot_dir):
     # euler and rk4 take the derivative function: only advance calls them, compiled.
     # Any other kernel left out is one the flights never call from Python (the
     # flight and kernel tests above: no plain-Python calls): the workload's to extend.
-    function_argument = {"sitl__integrators__euler", "sitl__integrators__rk4"}
+    function_argument = {"sitl__model__integrators__euler", "sitl__model__integrators__rk4"}
     assert function_argument <= set(manifest["left_out"])
     assert len(manifest["left_out"]) <= len(function_argument) + 1, manifest["left_out"]
-    assert "sitl__simulation__checked_advance" in manifest["exports"]
+    assert "sitl__sim__simulation__checked_advance" in manifest["exports"]
     assert manifest["exports"]["sitl__frames__wrap_pi"] == ["float"]
     assert len(manifest["exports"]) >= 60
     # a kernel left out runs as plain Python, the others are the module's exports
     listing = run(
-        "import json, sys, sitl.simulation, sitl.autopilot.estimator\n"
-        "from sitl import jit\n"
+        "import json, sys, sitl.sim.simulation, sitl.autopilot.estimator.estimator\n"
+        "from sitl.compile import jit\n"
         "kinds = {n: type(getattr(sys.modules[f.__module__], f.__name__)).__name__"
         " for n, f in jit.KERNELS.items()}\n"
         "print(json.dumps({'missing': jit.MISSING_EXPORTS, 'numba': 'numba' in sys.modules,"
@@ -190,16 +196,18 @@ def test_every_kernel_has_an_export_but_those_python_never_calls(aot_dir):
     )
     assert set(listing["missing"]) == set(manifest["left_out"]) & set(listing["kinds"])
     kinds = listing["kinds"]
-    assert kinds["sitl__integrators__rk4"] == "function"
-    assert kinds["sitl__dynamics__derivatives"] == "builtin_function_or_method"
-    assert kinds["sitl__autopilot__estimator__mahony_step"] == "builtin_function_or_method"
+    assert kinds["sitl__model__integrators__rk4"] == "function"
+    assert kinds["sitl__model__dynamics__derivatives"] == "builtin_function_or_method"
+    assert (
+        kinds["sitl__autopilot__estimator__estimator__mahony_step"] == "builtin_function_or_method"
+    )
     assert not listing["numba"]
 
 
 def test_an_argument_of_another_type_than_compiled_is_refused_in_check_mode(aot_dir):
     program = (
         "import json, numpy as np\n"
-        "from sitl import dynamics, frames\n"
+        "from sitl import frames\nfrom sitl.model import dynamics\n"
         "errors = []\n"
         "for call in (lambda: frames.wrap_pi(3), lambda: dynamics.derivatives("
         "np.zeros(30, dtype=np.int64), np.zeros(5), np.zeros(5), np.zeros(5)),"
@@ -213,14 +221,16 @@ def test_an_argument_of_another_type_than_compiled_is_refused_in_check_mode(aot_
     out = run(program, aot_env(aot_dir))
     assert out["errors"] == [
         "sitl__frames__wrap_pi: argument 0 is int, compiled for float",
-        "sitl__dynamics__derivatives: argument 0 is int64, ndim 1, compiled for array:float64:1",
-        "sitl__dynamics__derivatives: argument 0 is float64, ndim 2, compiled for array:float64:1",
+        "sitl__model__dynamics__derivatives: argument 0 is int64, ndim 1, "
+        "compiled for array:float64:1",
+        "sitl__model__dynamics__derivatives: argument 0 is float64, ndim 2, "
+        "compiled for array:float64:1",
     ]
     assert out["ok"] == pytest.approx(7.0 - 2.0 * 3.141592653589793, abs=1e-15)
 
 
 MODE_PROBE = (
-    "import json, sys, sitl.simulation\nfrom sitl import jit\n"
+    "import json, sys, sitl.sim.simulation\nfrom sitl.compile import jit\n"
     "print(json.dumps({'mode': jit.MODE, 'numba': 'numba' in sys.modules}))"
 )
 
@@ -267,7 +277,7 @@ def test_a_kernel_added_after_the_build_runs_as_plain_python_with_a_debug_log(ao
     program = (
         "import json, logging, sys\n"
         "logging.basicConfig(level=logging.DEBUG)\n"
-        "from sitl import jit\n"
+        "from sitl.compile import jit\n"
         "def twice(x: float) -> float:\n"
         "    return 2.0 * x\n"
         "kernel = jit.kernel(twice)\n"
@@ -297,7 +307,7 @@ def test_a_kernel_added_after_the_build_runs_as_plain_python_with_a_debug_log(ao
 def test_signatures_unify_to_one_per_kernel():
     from numba.core import types
 
-    from sitl.aot import build
+    from sitl.compile import build
 
     literal = types.literal
     assert build._unified_arguments([(literal(1), types.float64), (literal(3), types.float64)]) == (

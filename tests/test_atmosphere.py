@@ -13,8 +13,8 @@ import math
 
 import pytest
 
-from sitl import atmosphere
 from sitl.constants import ISA_GAS_CONSTANT_JPKGK
+from sitl.environment import atmosphere
 
 # geometric altitude [m]: temperature [K], pressure [Pa], density [kg/m^3]
 US76_TABLE_I = {

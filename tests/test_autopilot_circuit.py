@@ -12,17 +12,17 @@ import time
 import numpy as np
 import pytest
 
-from sitl.aircraft import load_aircraft
 from sitl.autopilot.autopilot import Autopilot, Mode
-from sitl.autopilot.estimator import Estimate
-from sitl.autopilot.guidance import LocalFrame
-from sitl.autopilot.mission import Command, MissionItem
+from sitl.autopilot.control.guidance import LocalFrame
+from sitl.autopilot.estimator.estimator import Estimate
+from sitl.autopilot.mission.executor import Command, MissionItem
 from sitl.autopilot.params import C172_PARAMS
-from sitl.environment import Environment
-from sitl.outputs import O_ALPHA
-from sitl.simulation import SITL_DT_S
-from sitl.trim import trim
-from sitl.world import World, WorldConfig
+from sitl.environment.conditions import Environment
+from sitl.model.outputs import O_ALPHA
+from sitl.profile.aircraft import load_aircraft
+from sitl.sim.simulation import SITL_DT_S
+from sitl.sim.trim import trim
+from sitl.sim.world import World, WorldConfig
 
 C172 = load_aircraft("c172")
 FIELD_ELEVATION_M = 1632.0  # Albuquerque Sunport (KABQ), 5355 ft

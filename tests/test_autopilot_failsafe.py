@@ -15,11 +15,11 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from sitl.aircraft import load_aircraft
 from sitl.autopilot.autopilot import Mode
-from sitl.autopilot.estimator import Estimate
+from sitl.autopilot.control.guidance import LocalFrame
+from sitl.autopilot.estimator.estimator import Estimate
 from sitl.autopilot.failsafe import GPS_SETTLE_S, FailsafeContext, Failsafes
-from sitl.autopilot.flight import (
+from sitl.autopilot.flight.loop import (
     C_ALT,
     C_EAST,
     C_HEADING,
@@ -29,13 +29,13 @@ from sitl.autopilot.flight import (
     C_T,
     FlightLoop,
 )
-from sitl.autopilot.guidance import LocalFrame
-from sitl.autopilot.mission import MissionItem, NavPosition
+from sitl.autopilot.mission.executor import MissionItem, NavPosition
 from sitl.autopilot.params import C172_PARAMS, AutopilotParams
-from sitl.environment import Environment
-from sitl.faults import ScheduledFault
-from sitl.trim import trim
-from sitl.world import WorldConfig
+from sitl.environment.conditions import Environment
+from sitl.profile.aircraft import load_aircraft
+from sitl.sim.faults import ScheduledFault
+from sitl.sim.trim import trim
+from sitl.sim.world import WorldConfig
 
 FIELD_M = 1779.0  # KAEG
 HOME = LocalFrame(35.1452, -106.7953, FIELD_M)
@@ -234,8 +234,8 @@ def test_the_failsafes_do_not_act_on_the_ground():
 
 
 def load_truth_at_rest():
-    from sitl import ground
-    from sitl.simulation import Simulation
+    from sitl.model import ground
+    from sitl.sim.simulation import Simulation
 
     aircraft = load_aircraft("c172")
     environment = Environment(ground_alt_m=FIELD_M)

@@ -7,8 +7,8 @@ import pytest
 from test_autopilot_control import estimate
 
 from sitl.autopilot.autopilot import Autopilot, Mode
-from sitl.autopilot.guidance import LocalFrame
-from sitl.autopilot.mission import (
+from sitl.autopilot.control.guidance import LocalFrame
+from sitl.autopilot.mission.executor import (
     Command,
     MissionExecutor,
     MissionItem,

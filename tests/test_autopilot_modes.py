@@ -5,15 +5,15 @@ import math
 import numpy as np
 import pytest
 
-from sitl.aircraft import load_aircraft
 from sitl.autopilot.autopilot import Autopilot, Mode, PilotInput
-from sitl.autopilot.estimator import Estimate
-from sitl.autopilot.guidance import LocalFrame
+from sitl.autopilot.control.guidance import LocalFrame
+from sitl.autopilot.estimator.estimator import Estimate
 from sitl.autopilot.params import C172_PARAMS
-from sitl.environment import Environment
-from sitl.simulation import SITL_DT_S
-from sitl.trim import trim
-from sitl.world import World, WorldConfig
+from sitl.environment.conditions import Environment
+from sitl.profile.aircraft import load_aircraft
+from sitl.sim.simulation import SITL_DT_S
+from sitl.sim.trim import trim
+from sitl.sim.world import World, WorldConfig
 
 C172 = load_aircraft("c172")
 HOME = LocalFrame(35.0844, -106.6504, 0.0)  # no ground: an air start over the datum

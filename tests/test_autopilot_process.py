@@ -5,7 +5,7 @@ simulator, a lockstep TCP server) and ``sitl autopilot --connect tcp:127.0.0.1:P
 (the built-in autopilot speaking PX4's side of the link). They fly a closed triangle
 of three 2 km legs 300 m above KAEG (a mission file), 150 s of simulated time
 (37,500 lockstep steps), seed 3. The same circuit is flown in-process by
-sitl.autopilot.flight.fly_mission with the same world (bridge.px4_run.build_world: the
+sitl.autopilot.flight.loop.fly_mission with the same world (bridge.px4.run.build_world: the
 same aircraft, start, sensors and seed), meanwhile, reading the sensors at every step
 as the HIL link carries them (``sample_every_step``); both autopilots update at their
 loop rate (50 Hz) with the estimator taking every reading.
@@ -73,13 +73,13 @@ import pytest
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink.dialects.v20 import common as mavlink
 
-from bridge.autopilot_client import ClientConfig, HilAutopilot, HilStep, circuit
-from bridge.hil_decode import gps_reading, hil_state, sensor_readings
-from bridge.hil_messages import SensorLatch, hil_gps, hil_sensor, hil_state_quaternion
-from bridge.px4_run import HOME_ELEVATION_M, HOME_LAT_DEG, HOME_LON_DEG, FlyRequest, build_world
-from sitl.actuators import controls_from_channels
-from sitl.aircraft import load_aircraft
-from sitl.autopilot.flight import (
+from bridge.cli.main import main as sitl_main
+from bridge.px4.autopilot_client import ClientConfig, HilAutopilot, HilStep, circuit
+from bridge.px4.hil_decode import gps_reading, hil_state, sensor_readings
+from bridge.px4.hil_messages import SensorLatch, hil_gps, hil_sensor, hil_state_quaternion
+from bridge.px4.run import HOME_ELEVATION_M, HOME_LAT_DEG, HOME_LON_DEG, FlyRequest, build_world
+from sitl.autopilot.control.guidance import LocalFrame
+from sitl.autopilot.flight.loop import (
     C_ALT,
     C_EAST,
     C_NORTH,
@@ -87,10 +87,10 @@ from sitl.autopilot.flight import (
     FlightResult,
     fly_mission,
 )
-from sitl.autopilot.guidance import LocalFrame
-from sitl.autopilot.mission_files import MissionFile, load_mission, save_mission
+from sitl.autopilot.mission.files import MissionFile, load_mission, save_mission
 from sitl.autopilot.params import params_for
-from sitl.cli import main as sitl_main
+from sitl.profile.actuators import controls_from_channels
+from sitl.profile.aircraft import load_aircraft
 from sitl.sensors import GpsReading
 
 AIRCRAFT = "c172"
@@ -136,7 +136,7 @@ SUMMARY_LINE = re.compile(
 
 
 def sitl_command(*args: str) -> list[str]:
-    return [sys.executable, "-m", "sitl.cli", *args]
+    return [sys.executable, "-m", "bridge.cli", *args]
 
 
 class Lines:
@@ -449,8 +449,8 @@ def test_on_truth_the_client_flies_as_in_process_through_the_wire_codec(mission_
 
 
 def test_the_cli_settles_as_long_as_the_in_process_runner():
-    from bridge import autopilot_cli
-    from sitl.autopilot import flight
+    from bridge.cli import autopilot as autopilot_cli
+    from sitl.autopilot.flight import loop as flight
 
     assert autopilot_cli.DEFAULT_SETTLE_S == flight.DEFAULT_SETTLE_S
 
@@ -494,7 +494,7 @@ def test_the_client_answers_each_sensor_once_echoing_its_time(mission_path):
     """HilClient on a socket pair: the simulator's end written and read by the test."""
     import socket
 
-    from bridge.autopilot_client import HilClient, air_start_controls
+    from bridge.px4.autopilot_client import HilClient, air_start_controls
 
     aircraft = load_aircraft(AIRCRAFT)
     mission = load_mission(mission_path)

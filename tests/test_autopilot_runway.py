@@ -18,19 +18,19 @@ from pathlib import Path
 import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
-from bridge.vehicle_telemetry import landed_state
-from sitl import ground
-from sitl.aircraft import load_aircraft
+from bridge.vehicle.telemetry import landed_state
 from sitl.autopilot.autopilot import Mode
-from sitl.autopilot.flight import FlightLoop
-from sitl.autopilot.guidance import LocalFrame
-from sitl.autopilot.mission import Command
-from sitl.autopilot.mission_files import load_mission
-from sitl.autopilot.takeoff import RunwayLine
-from sitl.environment import Environment
-from sitl.state import Controls
-from sitl.trim import steady_engine
-from sitl.world import WorldConfig
+from sitl.autopilot.control.guidance import LocalFrame
+from sitl.autopilot.control.takeoff import RunwayLine
+from sitl.autopilot.flight.loop import FlightLoop
+from sitl.autopilot.mission.executor import Command
+from sitl.autopilot.mission.files import load_mission
+from sitl.environment.conditions import Environment
+from sitl.model import ground
+from sitl.model.state import Controls
+from sitl.profile.aircraft import load_aircraft
+from sitl.sim.trim import steady_engine
+from sitl.sim.world import WorldConfig
 
 PLAN = Path(__file__).resolve().parent.parent / "missions" / "kaeg-runway-circuit.plan"
 RUNWAY_HEADING_DEG = 40.0  # KAEG runway 04, true (missions/README.md)

@@ -15,7 +15,7 @@ from test_autopilot_runway import (
     sample_at,
 )
 
-from sitl.wind import SteadyWind
+from sitl.environment.wind import SteadyWind
 
 
 @pytest.fixture(scope="module")

@@ -2,7 +2,7 @@
 
 tests/test_autopilot_circuit.py's 20 km pentagon (five 4 km legs, 1000 m above the
 Albuquerque field, closed, then RTL and a loiter over home), flown by
-sitl.autopilot.flight.fly_mission: every reading of the seeded sensor suite goes to
+sitl.autopilot.flight.loop.fly_mission: every reading of the seeded sensor suite goes to
 the Estimator and the Autopilot flies its estimate at 250 Hz. Measured (seed 1):
 see the comments at each figure; each flight takes 20-30 s of wall time.
 """
@@ -13,10 +13,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from sitl import atmosphere
-from sitl.aircraft import load_aircraft
 from sitl.autopilot.autopilot import Mode
-from sitl.autopilot.flight import (
+from sitl.autopilot.control.guidance import LocalFrame
+from sitl.autopilot.flight.loop import (
     C_ALPHA,
     C_ALT,
     C_ALT_CMD,
@@ -35,14 +34,15 @@ from sitl.autopilot.flight import (
     fly_mission,
     summarize,
 )
-from sitl.autopilot.guidance import LocalFrame
-from sitl.autopilot.mission import Command, MissionItem
+from sitl.autopilot.mission.executor import Command, MissionItem
 from sitl.autopilot.params import params_for
 from sitl.constants import STANDARD_GRAVITY_MPS2
-from sitl.environment import Environment
-from sitl.trim import TrimError, trim
-from sitl.wind import SteadyWind
-from sitl.world import WorldConfig
+from sitl.environment import atmosphere
+from sitl.environment.conditions import Environment
+from sitl.environment.wind import SteadyWind
+from sitl.profile.aircraft import load_aircraft
+from sitl.sim.trim import TrimError, trim
+from sitl.sim.world import WorldConfig
 
 FIELD_ELEVATION_M = 1632.0  # Albuquerque Sunport (KABQ), 5355 ft
 HOME = LocalFrame(35.0844, -106.6504, FIELD_ELEVATION_M)

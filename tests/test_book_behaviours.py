@@ -8,13 +8,13 @@ import numpy as np
 import pytest
 
 from sitl import frames
-from sitl.aircraft import ModelOptions, load_aircraft
-from sitl.environment import Environment
-from sitl.layout import X_ALT, X_LAT, X_NORTH, X_P, X_Q
-from sitl.outputs import O_AIRSPEED, O_BETA, O_HEADING, O_PITCH, O_ROLL, O_VD
-from sitl.simulation import BOOK_DT_S, NonFiniteStateError, Simulation, SimulationConfig
-from sitl.state import Controls
-from sitl.trim import Trim, trim
+from sitl.environment.conditions import Environment
+from sitl.model.layout import X_ALT, X_LAT, X_NORTH, X_P, X_Q
+from sitl.model.outputs import O_AIRSPEED, O_BETA, O_HEADING, O_PITCH, O_ROLL, O_VD
+from sitl.model.state import Controls
+from sitl.profile.aircraft import ModelOptions, load_aircraft
+from sitl.sim.simulation import BOOK_DT_S, NonFiniteStateError, Simulation, SimulationConfig
+from sitl.sim.trim import Trim, trim
 
 BOOK = load_aircraft("book-c172")
 ENV = Environment.book()

@@ -1,7 +1,7 @@
 """Our c172 against JSBSim's c172p at the same weight (2450 lb), side by side.
 
 Both figures are computed in this run: JSBSim's by tests/jsbsim_reference.py, ours by
-sitl.performance with the same definitions. Each must agree within 10%.
+sitl.sim.performance with the same definitions. Each must agree within 10%.
 """
 
 import math
@@ -12,11 +12,11 @@ pytest.importorskip("jsbsim")
 
 import jsbsim_reference as ref
 
-from sitl import performance
-from sitl.aircraft import load_aircraft
 from sitl.constants import KNOT_MPS
-from sitl.environment import Environment
-from sitl.trim import trim
+from sitl.environment.conditions import Environment
+from sitl.profile.aircraft import load_aircraft
+from sitl.sim import performance
+from sitl.sim.trim import trim
 
 TOLERANCE = 0.10
 C172 = load_aircraft("c172")

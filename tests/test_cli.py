@@ -6,7 +6,7 @@ import sys
 
 import pytest
 
-from sitl.openloop import CSV_HEADER
+from sitl.sim.openloop import CSV_HEADER
 
 BOOK_LEVEL = [
     "simulate", "--aircraft", "book-c172", "--integrator", "euler", "--dt", "0.1",
@@ -16,7 +16,7 @@ BOOK_LEVEL = [
 
 def sitl(*args: str, timeout: float = 120.0) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
-        [sys.executable, "-m", "sitl.cli", *args],
+        [sys.executable, "-m", "bridge.cli", *args],
         capture_output=True,
         text=True,
         timeout=timeout,

@@ -13,7 +13,7 @@ import pytest
 import yaml
 from mosquitto import Broker, Listener, wait_for
 
-from sitl.cli import build_parser
+from bridge.cli.main import build_parser
 
 ROOT = Path(__file__).resolve().parent.parent
 DOCKER = ROOT / "docker"
@@ -91,7 +91,7 @@ def test_the_simulator_flies_the_book_scenario_with_mqtt_to_the_broker():
     assert args.mqtt == "mqtt://sitl@mosquitto:1883/sitl"  # no password in the file
     assert args.bind == "0.0.0.0"
     assert "SITL_MQTT_PASSWORD" in service["environment"]
-    from bridge.mqtt_url import parse_mqtt_url
+    from bridge.mqtt.url import parse_mqtt_url
 
     config = parse_mqtt_url(args.mqtt, environ={"SITL_MQTT_PASSWORD": "x"})
     assert (config.host, config.port, config.username, config.prefix) == (

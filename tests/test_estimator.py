@@ -8,9 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from sitl import atmosphere, frames
-from sitl.aircraft import load_aircraft
-from sitl.autopilot.estimator import (
+from sitl import frames
+from sitl.autopilot.estimator.estimator import (
     MAHONY_ACCEL,
     MAHONY_MAG,
     NAV_DOWN,
@@ -26,14 +25,16 @@ from sitl.autopilot.estimator import (
     mahony_step,
     pressure_altitude_m,
 )
-from sitl.environment import Environment
-from sitl.faults import ScheduledFault
-from sitl.outputs import O_AIRSPEED, O_ROLL
+from sitl.environment import atmosphere
+from sitl.environment.conditions import Environment
+from sitl.model.outputs import O_AIRSPEED, O_ROLL
+from sitl.model.state import Controls
+from sitl.profile.aircraft import load_aircraft
 from sitl.sensors import AccelReading, GyroReading, MagReading
-from sitl.simulation import SITL_DT_S
-from sitl.state import Controls
-from sitl.trim import trim
-from sitl.world import World, WorldConfig
+from sitl.sim.faults import ScheduledFault
+from sitl.sim.simulation import SITL_DT_S
+from sitl.sim.trim import trim
+from sitl.sim.world import World, WorldConfig
 
 C172 = load_aircraft("c172")
 KAEG = {"lat_deg": 35.1452, "lon_deg": -106.7953}  # Double Eagle II, Albuquerque

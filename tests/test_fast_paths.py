@@ -18,13 +18,13 @@ import sys
 
 import numpy as np
 
-from sitl.aircraft import load_aircraft
-from sitl.environment import Environment
-from sitl.faults import ScheduledFault
+from sitl.environment.conditions import Environment
+from sitl.profile.aircraft import load_aircraft
 from sitl.sensors import SensorSuite, SensorSuiteConfig
-from sitl.simulation import Simulation
-from sitl.trim import trim
-from sitl.world import World, WorldConfig
+from sitl.sim.faults import ScheduledFault
+from sitl.sim.simulation import Simulation
+from sitl.sim.trim import trim
+from sitl.sim.world import World, WorldConfig
 
 C172 = load_aircraft("c172")
 ALT_M = 2600.0
@@ -79,7 +79,7 @@ def test_idle_sensors_give_the_readings_of_updating_every_sensor():
 
 PROGRAM = """
 import json, math
-from sitl.autopilot.estimator import Estimator
+from sitl.autopilot.estimator.estimator import Estimator
 from sitl.sensors import AccelReading, GyroReading, MagReading
 est = Estimator()
 out = []

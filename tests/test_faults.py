@@ -2,7 +2,7 @@
 
 import pytest
 
-from sitl.faults import FaultSchedule, ScheduledFault
+from sitl.sim.faults import FaultSchedule, ScheduledFault
 
 
 @pytest.mark.parametrize(

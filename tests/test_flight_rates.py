@@ -13,19 +13,19 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from sitl.aircraft import load_aircraft
-from sitl.autopilot.flight import C_AILERON, C_T, FlightLoop, steps_per_update
-from sitl.autopilot.guidance import LocalFrame
-from sitl.autopilot.mission import MissionItem
+from sitl.autopilot.control.guidance import LocalFrame
+from sitl.autopilot.flight.loop import C_AILERON, C_T, FlightLoop, steps_per_update
+from sitl.autopilot.mission.executor import MissionItem
 from sitl.autopilot.param_table import ParamTable
 from sitl.autopilot.params import C172_PARAMS
-from sitl.environment import Environment
-from sitl.faults import ScheduledFault
+from sitl.environment.conditions import Environment
+from sitl.model.state import Controls
+from sitl.profile.aircraft import load_aircraft
 from sitl.sensors import AccelReading, GyroReading, SensorSuiteConfig
-from sitl.simulation import SITL_DT_S, CrashError
-from sitl.state import Controls
-from sitl.trim import trim
-from sitl.world import World, WorldConfig
+from sitl.sim.faults import ScheduledFault
+from sitl.sim.simulation import SITL_DT_S, CrashError
+from sitl.sim.trim import trim
+from sitl.sim.world import World, WorldConfig
 
 C172 = load_aircraft("c172")
 HOME = LocalFrame(35.1452, -106.7953, 1779.0)  # KAEG

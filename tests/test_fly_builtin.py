@@ -3,7 +3,7 @@
 Short missions near Albuquerque (KABQ field, 1632 m) written to a temporary
 directory: a 1.5 km square at 300-350 m above the field then RTL (about 150 s of
 simulated time, a few seconds at --speed max), and one whose second waypoint is
-under the ground (a crash). Exit status as bridge/fly_summary.py documents.
+under the ground (a crash). Exit status as bridge/run/summary.py documents.
 Without a mission the vehicle serves ground stations until a signal; the MAVSDK
 mission script (missions/scripts/fly_plan.py, the real mavsdk package) flies a plan
 against it over loopback UDP on an ephemeral port.
@@ -22,7 +22,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from bridge.builtin_run import (
+from bridge.cli.main import main
+from bridge.run.builtin import (
     BuiltinRequest,
     MissionPlan,
     Pacer,
@@ -32,27 +33,26 @@ from bridge.builtin_run import (
     run,
     starts_on_runway,
 )
-from bridge.fly_summary import (
+from bridge.run.summary import (
     EXIT_STATUS,
     Outcome,
     decide_outcome,
     distance_flown_m,
     expected_items,
 )
-from sitl.aircraft import load_aircraft
-from sitl.autopilot.flight import C_EAST, C_NORTH, LOG_COLUMNS
-from sitl.autopilot.guidance import LocalFrame
-from sitl.autopilot.mission import Command, MissionItem
-from sitl.autopilot.mission_files import MissionFile, save_mission
-from sitl.cli import main
-from sitl.state import Controls
+from sitl.autopilot.control.guidance import LocalFrame
+from sitl.autopilot.flight.loop import C_EAST, C_NORTH, LOG_COLUMNS
+from sitl.autopilot.mission.executor import Command, MissionItem
+from sitl.autopilot.mission.files import MissionFile, save_mission
+from sitl.model.state import Controls
+from sitl.profile.aircraft import load_aircraft
 
 HOME = LocalFrame(35.0844, -106.6504, 1632.0)
 SIDE_M = 1500.0
 # Every test process ends within this much wall time [s] or the test fails
 # (a guard against a hang, not a speed test).
 PROCESS_TIMEOUT_S = 240.0
-SITL = [sys.executable, "-m", "sitl.cli"]
+SITL = [sys.executable, "-m", "bridge.cli"]
 
 
 def waypoint(north_m: float, east_m: float, alt_m: float) -> MissionItem:
@@ -227,7 +227,7 @@ def test_without_a_mission_a_signal_shuts_down_cleanly(tmp_path, signum):
     summary = tmp_path / "served.json"
     args = ["--speed", "1", "--summary", str(summary)]
     gcs = None
-    if importlib.util.find_spec("bridge.vehicle") is None:
+    if importlib.util.find_spec("bridge.vehicle.vehicle") is None:
         args.append("--no-mavlink")
     else:  # wait for the vehicle's first datagram on our own ephemeral port
         gcs = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -236,7 +236,7 @@ def test_without_a_mission_a_signal_shuts_down_cleanly(tmp_path, signum):
         port = gcs.getsockname()[1]
         args += ["--gcs", f"udpout:127.0.0.1:{port}", "--sdk", f"udpout:127.0.0.1:{port}"]
     record = None
-    if importlib.util.find_spec("bridge.recorder") is not None:
+    if importlib.util.find_spec("bridge.recording.recorder") is not None:
         record = tmp_path / "served.tlog"
         args += ["--record", str(record)]
     process = subprocess.Popen(
@@ -408,8 +408,8 @@ def _free_udp_port() -> int:
 
 @pytest.mark.skipif(
     importlib.util.find_spec("mavsdk") is None
-    or importlib.util.find_spec("bridge.vehicle") is None,
-    reason="needs the mavsdk package and bridge.vehicle",
+    or importlib.util.find_spec("bridge.vehicle.vehicle") is None,
+    reason="needs the mavsdk package and bridge.vehicle.vehicle",
 )
 def test_the_mavsdk_mission_script_flies_a_plan_against_our_vehicle(tmp_path):
     plan = write_plan(tmp_path / "short.plan", SHORT)

@@ -177,7 +177,7 @@ def test_quaternion_integrates_through_the_vertical_in_a_loop() -> None:
     theta_max = theta_min = 0.0
     for _ in range(n):
         q = _advance_quaternion(q, (0.0, pitch_rate, 0.0), dt)
-        q /= np.linalg.norm(q)  # as sitl.simulation.advance does after every step
+        q /= np.linalg.norm(q)  # as sitl.sim.simulation.advance does after every step
         phi, theta, psi = frames.quaternion_to_euler(*q)
         theta_max, theta_min = max(theta_max, theta), min(theta_min, theta)
         np.testing.assert_allclose(

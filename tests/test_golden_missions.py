@@ -5,7 +5,7 @@ wind and turbulence and the simulated duration, and under ``[expect]`` the
 outcome, the mission items reached (in order) and upper bounds on the figures of
 the flight summary (SI: cross_track_max_m, cross_track_rms_m, alt_error_max_m,
 alt_error_rms_m, airspeed_error_max_mps). Each is flown at max speed with the
-built-in autopilot in-process (bridge.builtin_run.run, on its sensor estimator).
+built-in autopilot in-process (bridge.run.builtin.run, on its sensor estimator).
 
 With ``separate_process = true`` it is flown again with the autopilot as a
 separate process over the HIL link: ``sitl fly --autopilot px4 --air-start``
@@ -27,10 +27,10 @@ from typing import Any
 
 import pytest
 
-from bridge.builtin_run import BuiltinRequest, load_plan, mission_heading_deg, run
-from bridge.fly_summary import FlightReport
-from sitl.aircraft import load_aircraft
-from sitl.wind import SteadyWind, parse_wind
+from bridge.run.builtin import BuiltinRequest, load_plan, mission_heading_deg, run
+from bridge.run.summary import FlightReport
+from sitl.environment.wind import SteadyWind, parse_wind
+from sitl.profile.aircraft import load_aircraft
 
 GOLDEN_DIR = Path(__file__).parent / "golden_missions"
 GOLDEN = sorted(GOLDEN_DIR.glob("*.toml"))
@@ -53,7 +53,7 @@ KNOWN_KEYS = {
     "separate_duration_s",
     "expect_separate",
 }
-SITL = [sys.executable, "-m", "sitl.cli"]
+SITL = [sys.executable, "-m", "bridge.cli"]
 # A guard against a hang of the separate processes [s of wall time], not a speed test.
 PROCESS_TIMEOUT_S = 300.0
 # Lockstep: the simulator waits this long [s] for each answer, so that a busy machine

@@ -1,7 +1,7 @@
 """The ground: a field at an elevation, the landing gear on it, touchdowns and crashes.
 
 References: JSBSim's c172p at 2450 lb resting on the ground (the `jsbsim` pip package,
-the same gear data as sitl/aircraft/c172.toml; figures below measured with it after
+the same gear data as sitl/profile/data/c172.toml; figures below measured with it after
 20 s of settling) and its full-throttle takeoff roll with a little nose-up elevator;
 free-fall kinematics for the drops; the kinematic turn radius of a steered nose wheel.
 """
@@ -15,13 +15,15 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from sitl import atmosphere, dynamics, frames, ground, navigator
-from sitl.aircraft import PROFILE_DIR, AircraftProfileError, load_aircraft, parse_profile
-from sitl.environment import Environment
-from sitl.layout import A_GEAR_BLOCK, A_MASS, E_EARTH, N_CONTROLS, X_ALT, X_LAT
-from sitl.simulation import SITL_DT_S, CrashError, Simulation
-from sitl.state import Controls, State
-from sitl.trim import steady_engine, trim
+from sitl import frames
+from sitl.environment import atmosphere
+from sitl.environment.conditions import Environment
+from sitl.model import dynamics, ground, navigator
+from sitl.model.layout import A_GEAR_BLOCK, A_MASS, E_EARTH, N_CONTROLS, X_ALT, X_LAT
+from sitl.model.state import Controls, State
+from sitl.profile.aircraft import PROFILE_DIR, AircraftProfileError, load_aircraft, parse_profile
+from sitl.sim.simulation import SITL_DT_S, CrashError, Simulation
+from sitl.sim.trim import steady_engine, trim
 
 KT_MPS = 1852.0 / 3600.0
 FIELD_ALT_M = 1630.0  # a field at an elevation (about Albuquerque's)

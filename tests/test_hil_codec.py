@@ -1,4 +1,4 @@
-"""bridge.hil_codec frames the HIL messages byte for byte as pymavlink does, and parses
+"""bridge.px4.hil_codec frames the HIL messages byte for byte as pymavlink does, and parses
 HIL_ACTUATOR_CONTROLS as pymavlink does (or declines, leaving the bytes to pymavlink)."""
 
 import os
@@ -10,8 +10,8 @@ os.environ.setdefault("MAVLINK20", "1")
 from pymavlink.dialects.v20 import common as mavlink
 from pymavlink.generator.mavcrc import x25crc
 
-from bridge import hil_codec
-from bridge.hil_messages import (
+from bridge.px4 import hil_codec
+from bridge.px4.hil_messages import (
     HIL_GPS_ORDER,
     HIL_SENSOR_ORDER,
     HIL_STATE_QUATERNION_ORDER,
@@ -23,8 +23,8 @@ from bridge.hil_messages import (
     hil_state_quaternion,
     hil_state_quaternion_values,
 )
-from bridge.px4_run import FlyRequest, build_world
-from sitl.aircraft import load_aircraft
+from bridge.px4.run import FlyRequest, build_world
+from sitl.profile.aircraft import load_aircraft
 from sitl.sensors import GpsReading
 
 
@@ -54,7 +54,7 @@ def test_crc_is_pymavlinks_x25_for_any_bytes_and_extra():
 
 
 def test_the_bridge_has_one_checksum():
-    from bridge import hil_decode
+    from bridge.px4 import hil_decode
 
     assert hil_decode.x25_crc is hil_codec.x25_crc
 

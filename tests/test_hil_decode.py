@@ -1,4 +1,4 @@
-"""bridge.hil_decode is the exact inverse of bridge.hil_messages, through real MAVLink frames.
+"""bridge.px4.hil_decode is the exact inverse of bridge.px4.hil_messages, through MAVLink frames.
 
 Readings and truth come from a real seeded World in trimmed flight; each is encoded
 as the simulator does (hil_messages -> pymavlink pack), parsed back as PX4's side
@@ -16,29 +16,30 @@ import pytest
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink.dialects.v20 import common as mavlink
 
-from bridge.hil_decode import (
+from bridge.px4.hil_decode import (
     HilState,
     decode,
     gps_reading,
     hil_state,
     sensor_readings,
 )
-from bridge.hil_messages import (
+from bridge.px4.hil_messages import (
     HilSensorFields,
     SensorLatch,
     hil_gps,
     hil_sensor,
     hil_state_quaternion,
 )
-from bridge.px4_run import FlyRequest, build_world
-from sitl.actuators import (
+from bridge.px4.run import FlyRequest, build_world
+from sitl.model.state import Controls
+from sitl.profile.actuators import (
     ActuatorFunction,
     ActuatorMap,
     Channel,
     channels_from_controls,
     controls_from_channels,
 )
-from sitl.aircraft import load_aircraft
+from sitl.profile.aircraft import load_aircraft
 from sitl.sensors import (
     AccelReading,
     AirspeedReading,
@@ -48,7 +49,6 @@ from sitl.sensors import (
     GyroReading,
     MagReading,
 )
-from sitl.state import Controls
 
 C172 = load_aircraft("c172")
 FLOAT32_REL = 2.0**-24  # float32 rounding, relative
@@ -220,7 +220,7 @@ def test_decode_dispatches_on_the_message_type(flight):
 
 
 def test_a_null_quaternion_is_refused_naming_the_field(flight):
-    from bridge.hil_decode import HilDecodeError
+    from bridge.px4.hil_decode import HilDecodeError
 
     mav = encoder()
     fields = {**hil_state_quaternion(flight[0][2]), "attitude_quaternion": [0.0, 0.0, 0.0, 0.0]}
@@ -300,7 +300,7 @@ def as_dict(message) -> dict:
 
 
 def test_the_reader_gives_what_pymavlink_gives_whatever_the_chunking(flight):
-    from bridge.hil_decode import HilFrameReader
+    from bridge.px4.hil_decode import HilFrameReader
 
     data = stream_of_frames(flight)
     expected = mavlink.MAVLink(None, 1, 1)
@@ -323,7 +323,7 @@ def test_the_reader_gives_what_pymavlink_gives_whatever_the_chunking(flight):
 
 
 def test_the_reader_keeps_a_frame_cut_in_two_until_it_is_whole(flight):
-    from bridge.hil_decode import HilFrameReader
+    from bridge.px4.hil_decode import HilFrameReader
 
     data = stream_of_frames(flight[:1])
     reader = HilFrameReader(mavlink.MAVLink(None, 1, 1))
@@ -339,7 +339,7 @@ def test_the_reader_keeps_a_frame_cut_in_two_until_it_is_whole(flight):
 def test_x25_crc_is_pymavlinks():
     from pymavlink.generator.mavcrc import x25crc
 
-    from bridge.hil_codec import x25_crc  # (the one checksum of the bridge)
+    from bridge.px4.hil_codec import x25_crc  # (the one checksum of the bridge)
 
     for data in (b"", b"\x00", b"123456789", bytes(range(256)) * 3):
         assert x25_crc(data) == x25crc(data).crc

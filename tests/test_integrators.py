@@ -12,10 +12,11 @@ import numba
 import numpy as np
 import pytest
 
-from sitl import integrators, simulation
-from sitl.aircraft import load_aircraft
-from sitl.environment import Environment
-from sitl.trim import trim
+from sitl.environment.conditions import Environment
+from sitl.model import integrators
+from sitl.profile.aircraft import load_aircraft
+from sitl.sim import simulation
+from sitl.sim.trim import trim
 
 MANOEUVRE_S = 4.0
 

@@ -9,10 +9,10 @@ import numpy as np
 
 PROGRAM = """
 import json, numpy as np
-from sitl.aircraft import load_aircraft
-from sitl.environment import Environment
-from sitl.simulation import Simulation, SimulationConfig
-from sitl.state import Controls, State
+from sitl.profile.aircraft import load_aircraft
+from sitl.environment.conditions import Environment
+from sitl.sim.simulation import Simulation, SimulationConfig
+from sitl.model.state import Controls, State
 sim = Simulation(load_aircraft("book-c172"), Environment(wind_ned_mps=(2.0, -3.0, 0.5)),
                  State.level(airspeed_mps=50.0, alt_m=1500.0, lat_deg=35.0, lon_deg=-106.6,
                              heading_deg=30.0, alpha_rad=0.05),
@@ -44,7 +44,7 @@ def test_same_inputs_same_flight_bit_for_bit():
 def test_plain_python_mode_needs_no_numba():
     program = (
         "import json, sys\n"
-        "from sitl import frames, jit\n"
+        "from sitl import frames\nfrom sitl.compile import jit\n"
         "print(json.dumps({'mode': jit.MODE, 'numba': 'numba' in sys.modules,"
         " 'plain': type(frames.wrap_pi).__name__}))"
     )
@@ -58,7 +58,7 @@ def test_plain_python_mode_needs_no_numba():
 def test_the_digest_follows_every_source_and_the_cache_numba_s_version(tmp_path, monkeypatch):
     from importlib import metadata
 
-    from sitl import jit
+    from sitl.compile import jit
 
     (tmp_path / "a.py").write_text("x = 1\n")
     (tmp_path / "sub").mkdir()
@@ -79,12 +79,13 @@ def test_the_digest_follows_every_source_and_the_cache_numba_s_version(tmp_path,
 
 
 def test_export_names_are_module_qualified():
-    from sitl import jit, simulation
-    from sitl.autopilot import estimator
+    from sitl.autopilot.estimator import estimator
+    from sitl.compile import jit
+    from sitl.sim import simulation
 
-    assert jit.export_name(simulation.Simulation.step) == "sitl__simulation__Simulation__step"
-    assert "sitl__simulation__checked_advance" in jit.KERNELS
-    cross = jit.KERNELS["sitl__autopilot__estimator___cross"]  # the Python function
-    assert jit.export_name(cross) == "sitl__autopilot__estimator___cross"
+    assert jit.export_name(simulation.Simulation.step) == "sitl__sim__simulation__Simulation__step"
+    assert "sitl__sim__simulation__checked_advance" in jit.KERNELS
+    cross = jit.KERNELS["sitl__autopilot__estimator__estimator___cross"]  # the Python function
+    assert jit.export_name(cross) == "sitl__autopilot__estimator__estimator___cross"
     assert cross.__module__ == estimator.__name__
-    assert "sitl__autopilot__estimator___cross" in jit.KERNELS
+    assert "sitl__autopilot__estimator__estimator___cross" in jit.KERNELS

@@ -1,6 +1,6 @@
 """The in-process loop's fused fast paths give the bits of the readable steps they replace.
 
-sitl.autopilot.control.tecs_attitude_step (one kernel for tecs_step then
+sitl.autopilot.control.laws.tecs_attitude_step (one kernel for tecs_step then
 attitude_step), control._controls (a Controls built without the frozen dataclass's
 __init__), the log row's _truth_angles (quaternion_to_euler and wrap_pi in one
 call) and the estimator's fused handler kernels (_airspeeds, _correct_baro,
@@ -19,13 +19,15 @@ from dataclasses import astuple
 import numpy as np
 import pytest
 
-from sitl import atmosphere, frames
-from sitl.autopilot import control, estimator
-from sitl.autopilot.control import AttitudeState, TecsState
-from sitl.autopilot.estimator import Estimate
-from sitl.autopilot.flight import _truth_angles
+from sitl import frames
+from sitl.autopilot.control import laws as control
+from sitl.autopilot.control.laws import AttitudeState, TecsState
+from sitl.autopilot.estimator import estimator
+from sitl.autopilot.estimator.estimator import Estimate
+from sitl.autopilot.flight.loop import _truth_angles
 from sitl.autopilot.params import C172_PARAMS
-from sitl.state import Controls
+from sitl.environment import atmosphere
+from sitl.model.state import Controls
 
 SEED = 3
 N_CASES = 3000  # per test: a second or so each

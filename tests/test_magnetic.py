@@ -14,7 +14,7 @@ from importlib import resources
 import numpy as np
 import pytest
 
-from sitl.magnetic import (
+from sitl.environment.magnetic import (
     WMM2025,
     OutsideValidityWarning,
     decimal_year,
@@ -195,7 +195,7 @@ def test_albuquerque_field_vector_and_gauss():
 
 
 def test_coefficients_are_the_published_file():
-    data = resources.files("sitl").joinpath("data", "WMM2025.COF").read_bytes()
+    data = resources.files("sitl.environment").joinpath("data", "WMM2025.COF").read_bytes()
     assert hashlib.sha256(data).hexdigest() == WMM2025_COF_SHA256
     assert WMM2025.name == "WMM-2025"
     assert (WMM2025.epoch_year, WMM2025.valid_to_year, WMM2025.degree) == (2025.0, 2030.0, 12)
@@ -348,7 +348,7 @@ POINTS = [
 
 def test_compiled_and_interpreted_agree():
     program = (
-        "import json, sys; from sitl.magnetic import field_ned_nt; "
+        "import json, sys; from sitl.environment.magnetic import field_ned_nt; "
         "print(json.dumps([field_ned_nt(*p) for p in json.loads(sys.argv[1])]))"
     )
     env = {**os.environ, "NUMBA_DISABLE_JIT": "1"}

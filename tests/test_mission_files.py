@@ -17,9 +17,9 @@ from pathlib import Path
 import pytest
 from pymavlink import mavutil, mavwp
 
-from sitl.autopilot.guidance import LocalFrame
-from sitl.autopilot.mission import Command, MissionItem
-from sitl.autopilot.mission_files import (
+from sitl.autopilot.control.guidance import LocalFrame
+from sitl.autopilot.mission.executor import Command, MissionItem
+from sitl.autopilot.mission.files import (
     MissionFile,
     MissionFileError,
     format_plan,

@@ -15,16 +15,16 @@ import time
 import pytest
 from mosquitto import Broker, Listener, wait_for
 
-from bridge.mqtt_service import MqttService, add_mqtt_arguments, mqtt_service_from_args
-from bridge.mqtt_url import parse_mqtt_url
-from sitl.aircraft import load_aircraft
+from bridge.mqtt.service import MqttService, add_mqtt_arguments, mqtt_service_from_args
+from bridge.mqtt.url import parse_mqtt_url
 from sitl.autopilot.autopilot import Mode
-from sitl.autopilot.flight import FlightLoop
-from sitl.autopilot.guidance import LocalFrame
-from sitl.autopilot.mission import MissionItem
-from sitl.environment import Environment
-from sitl.trim import trim
-from sitl.world import WorldConfig
+from sitl.autopilot.control.guidance import LocalFrame
+from sitl.autopilot.flight.loop import FlightLoop
+from sitl.autopilot.mission.executor import MissionItem
+from sitl.environment.conditions import Environment
+from sitl.profile.aircraft import load_aircraft
+from sitl.sim.trim import trim
+from sitl.sim.world import WorldConfig
 
 C172 = load_aircraft("c172")
 FIELD_M = 1632.0  # KABQ, 5355 ft

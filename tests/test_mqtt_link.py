@@ -1,4 +1,4 @@
-"""The MQTT link (bridge/mqtt.py) against a real mosquitto: TLS with a test CA, a refused
+"""The MQTT link (bridge/mqtt/link.py) against a real mosquitto: TLS with a test CA, a refused
 login, bad commands answered, the queues' bounds while no broker listens."""
 
 import argparse
@@ -9,10 +9,10 @@ import time
 import pytest
 from mosquitto import Broker, Listener, free_port, make_test_ca, wait_for
 
-from bridge.mqtt import MqttPublisher
-from bridge.mqtt_service import add_mqtt_arguments, mqtt_service_from_args
-from bridge.mqtt_telemetry import EVENTS_QOS, Message
-from bridge.mqtt_url import parse_mqtt_url
+from bridge.mqtt.link import MqttPublisher
+from bridge.mqtt.service import add_mqtt_arguments, mqtt_service_from_args
+from bridge.mqtt.telemetry import EVENTS_QOS, Message
+from bridge.mqtt.url import parse_mqtt_url
 
 SECRET = "pa55-w0rd-never-logged"
 

@@ -6,16 +6,16 @@ import math
 
 import pytest
 
-from bridge import mqtt_telemetry
-from bridge.mqtt_commands import (
+from bridge.mqtt import telemetry as mqtt_telemetry
+from bridge.mqtt.commands import (
     CommandError,
     FaultCommand,
     ModeCommand,
     WindCommand,
     parse_command,
 )
-from bridge.mqtt_service import add_mqtt_arguments, mqtt_service_from_args
-from bridge.mqtt_url import PASSWORD_ENV, MqttConfig, parse_mqtt_url
+from bridge.mqtt.service import add_mqtt_arguments, mqtt_service_from_args
+from bridge.mqtt.url import PASSWORD_ENV, MqttConfig, parse_mqtt_url
 from sitl.autopilot.autopilot import Mode
 
 

@@ -12,13 +12,13 @@ import math
 
 import pytest
 
-from sitl import navigator
-from sitl.aircraft import load_aircraft
 from sitl.constants import BOOK_EARTH_RADIUS_M
-from sitl.environment import Environment
-from sitl.simulation import Simulation
-from sitl.state import State
-from sitl.trim import trim
+from sitl.environment.conditions import Environment
+from sitl.model import navigator
+from sitl.model.state import State
+from sitl.profile.aircraft import load_aircraft
+from sitl.sim.simulation import Simulation
+from sitl.sim.trim import trim
 
 BOOK = navigator.EARTH_BOOK
 WGS84 = navigator.EARTH_WGS84
@@ -159,7 +159,7 @@ def test_gravity_falls_about_3_086e_6_per_metre_of_height(lat_deg: float) -> Non
 
 
 def test_flying_over_the_pole_continues_on_the_far_meridian():
-    from sitl.navigator import wrap_position
+    from sitl.model.navigator import wrap_position
 
     lat, lon = wrap_position(math.radians(90.5), math.radians(10.0))
     assert math.degrees(lat) == pytest.approx(89.5)

@@ -8,10 +8,10 @@ import tomllib
 import numpy as np
 import pytest
 
-from sitl import atmosphere, dynamics, engine, propeller, propulsion
-from sitl.aircraft import PROFILE_DIR, AircraftProfileError, load_aircraft, parse_profile
-from sitl.environment import Environment
-from sitl.layout import (
+from sitl.environment import atmosphere
+from sitl.environment.conditions import Environment
+from sitl.model import dynamics, engine, propeller, propulsion
+from sitl.model.layout import (
     E_ENGINE_FAILED,
     N_CONTROLS,
     U_THROTTLE,
@@ -21,10 +21,11 @@ from sitl.layout import (
     X_U,
     X_W,
 )
-from sitl.propulsion import PistonPropeller, ThrustCurve
-from sitl.simulation import Simulation
-from sitl.state import Controls, State
-from sitl.trim import steady_engine, steady_shaft_speed_radps, trim
+from sitl.model.propulsion import PistonPropeller, ThrustCurve
+from sitl.model.state import Controls, State
+from sitl.profile.aircraft import PROFILE_DIR, AircraftProfileError, load_aircraft, parse_profile
+from sitl.sim.simulation import Simulation
+from sitl.sim.trim import steady_engine, steady_shaft_speed_radps, trim
 
 C172 = load_aircraft("c172")
 BOOK = load_aircraft("book-c172")
@@ -73,7 +74,7 @@ def shaft_only(x, u, a, e, seconds, dt=0.002):
 # --- Thrust against JSBSim's c172p ---------------------------------------------------
 # At sea level JSBSim's full-rich mixture is its best-power mixture and our engine
 # reproduces its power to 0.1%: thrust within 1% (measured: 0.05%). At 1000 m JSBSim's
-# richer mixture makes 4-6% more power than the charge-density law (sitl.engine), and
+# richer mixture makes 4-6% more power than the charge-density law (sitl.model.engine), and
 # its thrust is 2-6% higher at full throttle, 6% at the cruise throttle: within 8%.
 JSBSIM_TOLERANCE = {0.0: 0.01, 1000.0: 0.08}
 

@@ -19,21 +19,21 @@ sys.path.insert(0, str(Path(__file__).parent))
 
 from px4_peer import PtyStream, Px4Peer
 
-from bridge.hil_messages import (
+from bridge.px4.hil_messages import (
     UNKNOWN_U16,
     HilSensorFields,
     SensorLatch,
     hil_gps,
     hil_sensor,
 )
-from bridge.px4_run import FlyRequest, build_world, speed_factor
-from sitl.actuators import (
+from bridge.px4.run import FlyRequest, build_world, speed_factor
+from sitl.profile.actuators import (
     ActuatorFunction,
     ActuatorMap,
     NonFiniteControlsError,
     controls_from_channels,
 )
-from sitl.aircraft import AircraftProfileError, load_aircraft, parse_profile
+from sitl.profile.aircraft import AircraftProfileError, load_aircraft, parse_profile
 from sitl.sensors import (
     AccelReading,
     BaroReading,
@@ -63,7 +63,7 @@ def px4_outputs(roll: float = 0.0, pitch: float = 0.0, yaw: float = 0.0, thrust:
 
 class Sim:
     def __init__(self, *args: str) -> None:
-        cmd = [sys.executable, "-m", "sitl.cli", "fly", "--autopilot", "px4", "--port", "0"]
+        cmd = [sys.executable, "-m", "bridge.cli", "fly", "--autopilot", "px4", "--port", "0"]
         env = {k: v for k, v in os.environ.items() if k != "PX4_SIM_SPEED_FACTOR"}
         self.proc = subprocess.Popen(
             [*cmd, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env
@@ -317,7 +317,7 @@ def test_a_missing_counted_answer_costs_a_few_timeouts_not_one_a_step(sim_factor
 def test_hitl_over_a_serial_pty():
     master, slave = os.openpty()
     device = os.ttyname(slave)
-    cmd = [sys.executable, "-m", "sitl.cli", "fly", "--autopilot", "px4"]
+    cmd = [sys.executable, "-m", "bridge.cli", "fly", "--autopilot", "px4"]
     args = ["--device", f"{device}:921600", "--speed", "max", "--duration", "1"]
     proc = subprocess.Popen(
         [*cmd, *args, "--lockstep-timeout", "5"],
@@ -405,7 +405,7 @@ def test_controls_from_channels_clips_and_refuses_non_finite():
 def _profile_with(actuators: object) -> dict:
     import tomllib
 
-    text = (Path(__file__).parents[1] / "sitl" / "aircraft" / "c172.toml").read_text()
+    text = (Path(__file__).parents[1] / "sitl" / "profile" / "data" / "c172.toml").read_text()
     document = tomllib.loads(text)
     document["actuators"] = actuators
     return document
@@ -492,7 +492,7 @@ def test_speed_factor(monkeypatch):
 
 def test_simulate_does_not_import_pymavlink():
     code = (
-        "import sys, sitl.cli; sitl.cli.main(['aircraft', 'list']);"
+        "import sys, bridge.cli.main; bridge.cli.main.main(['aircraft', 'list']);"
         " print('pymavlink' in str(sorted(sys.modules)))"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
@@ -502,8 +502,8 @@ def test_simulate_does_not_import_pymavlink():
 def test_a_signing_link_sends_its_hil_messages_through_pymavlink():
     from pymavlink.dialects.v20 import common as mavlink
 
-    from bridge.hil_messages import hil_sensor_values
-    from bridge.px4_link import Px4Link
+    from bridge.px4.hil_messages import hil_sensor_values
+    from bridge.px4.link import Px4Link
 
     key = bytes(range(32))
     link = Px4Link("127.0.0.1", 0)

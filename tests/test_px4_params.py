@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from sitl.aircraft import list_aircraft
+from sitl.profile.aircraft import list_aircraft
 
 PARAMS_DIR = Path(__file__).resolve().parents[1] / "missions" / "px4"
 MAV_PARAM_TYPE_INT32 = 6

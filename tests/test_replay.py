@@ -23,9 +23,9 @@ from px4_peer import Px4Peer
 from pymavlink import mavutil
 from recorded_flight import fly_recorded, heavier
 
-from bridge.recording import load_recording
-from bridge.replay import ReplayError, check_replay, parse_gcs_url, stream_to_gcs
-from sitl.cli import main
+from bridge.cli.main import main
+from bridge.recording.reader import load_recording
+from bridge.recording.replay import ReplayError, check_replay, parse_gcs_url, stream_to_gcs
 
 GOLDEN = Path(__file__).parent / "golden" / "c172_circuit.tlog"
 MISSIONS = Path(__file__).parent.parent / "missions"
@@ -117,7 +117,7 @@ def test_sitl_replay_check_of_the_golden_recording_as_a_process():
         [
             sys.executable,
             "-m",
-            "sitl.cli",
+            "bridge.cli",
             "replay",
             str(GOLDEN),
             "--check",
@@ -219,7 +219,7 @@ def test_gcs_urls_are_checked():
 def test_a_recording_without_truth_cannot_be_replayed(tmp_path):
     from recorded_flight import flight_loop
 
-    from bridge.recorder import TlogRecorder
+    from bridge.recording.recorder import TlogRecorder
 
     path = tmp_path / "empty.tlog"
     TlogRecorder(path, flight_loop().world.config).close()
@@ -237,7 +237,7 @@ def _px4_outputs(k: int) -> list[float]:
 
 def test_a_px4_run_records_and_replays_exactly(tmp_path):
     path = tmp_path / "px4.tlog"
-    cmd = [sys.executable, "-m", "sitl.cli", "fly", "--autopilot", "px4", "--port", "0"]
+    cmd = [sys.executable, "-m", "bridge.cli", "fly", "--autopilot", "px4", "--port", "0"]
     args = ["--air-start", "--speed", "max", "--duration", "4", "--lockstep-timeout", "5"]
     env = {k: v for k, v in os.environ.items() if k != "PX4_SIM_SPEED_FACTOR"}
     sim = subprocess.Popen(
@@ -318,8 +318,8 @@ def test_a_crash_is_recorded_and_replays_into_the_same_crash(tmp_path):
     """The runner stops at a crash without serving it: close() records the last step."""
     from recorded_flight import EPOCH_US, flight_loop
 
-    from bridge.recorder import TlogRecorder
-    from sitl.state import Controls
+    from bridge.recording.recorder import TlogRecorder
+    from sitl.model.state import Controls
 
     loop = flight_loop()
     loop.autopilot.update = lambda estimate, dt_s: Controls(elevator=-1.0, throttle=1.0)

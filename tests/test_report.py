@@ -7,10 +7,10 @@ import xml.etree.ElementTree as ET
 import pytest
 from recorded_flight import EPOCH_US, LEG_M, fly_recorded
 
-from bridge.recorder import TlogRecorder
-from bridge.recording import load_recording
-from bridge.report import PLOTS, ReportError, make_summary
-from sitl.cli import main
+from bridge.cli.main import main
+from bridge.recording.reader import load_recording
+from bridge.recording.recorder import TlogRecorder
+from bridge.recording.report import PLOTS, ReportError, make_summary
 
 DURATION_S = 30.0
 KML = "{http://www.opengis.net/kml/2.2}"
@@ -88,8 +88,8 @@ def test_a_recording_without_truth_has_no_report(tmp_path, capsys):
 
 def test_a_tlog_of_vehicle_telemetry_only_is_reported_from_it(flight, report, tmp_path):
     """Any vehicle's tlog (no simulator truth): GLOBAL_POSITION_INT, ATTITUDE, VFR_HUD."""
-    from bridge.replay import synthesized_frames
-    from bridge.tlog import TlogWriter
+    from bridge.recording.replay import synthesized_frames
+    from bridge.recording.tlog import TlogWriter
 
     path = tmp_path / "telemetry.tlog"
     with TlogWriter(path) as writer:

@@ -12,13 +12,14 @@ from dataclasses import fields, replace
 import numpy as np
 import pytest
 
-from sitl import dynamics, frames, rigid_body
-from sitl.aircraft import Aerodynamics, AircraftProfile, Damping, Stall, load_aircraft
+from sitl import frames
 from sitl.constants import BOOK_GRAVITY_MPS2
-from sitl.environment import Environment
-from sitl.layout import X_ALT, X_P, X_Q0, X_Q3, X_R, X_U, X_W
-from sitl.simulation import Simulation, SimulationConfig
-from sitl.state import Controls, State
+from sitl.environment.conditions import Environment
+from sitl.model import dynamics, rigid_body
+from sitl.model.layout import X_ALT, X_P, X_Q0, X_Q3, X_R, X_U, X_W
+from sitl.model.state import Controls, State
+from sitl.profile.aircraft import Aerodynamics, AircraftProfile, Damping, Stall, load_aircraft
+from sitl.sim.simulation import Simulation, SimulationConfig
 
 G = BOOK_GRAVITY_MPS2
 DT_S = 0.004

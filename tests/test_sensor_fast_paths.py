@@ -20,6 +20,7 @@ import numpy as np
 import pytest
 
 from sitl import frames
+from sitl.model.truth import Truth
 from sitl.sensors import (
     SENSOR_NAMES,
     AccelerometerConfig,
@@ -46,7 +47,6 @@ from sitl.sensors.noise import (
     reading_factory,
     stream_seed,
 )
-from sitl.truth import Truth
 
 DT_S = 0.004  # the physics step of PX4 lockstep (250 Hz)
 

@@ -7,8 +7,10 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from sitl import atmosphere, frames
+from sitl import frames
 from sitl.constants import DEG, STANDARD_GRAVITY_MPS2, WGS84_SEMI_MAJOR_AXIS_M
+from sitl.environment import atmosphere
+from sitl.model.truth import Truth
 from sitl.sensors import (
     Accelerometer,
     AccelerometerConfig,
@@ -39,7 +41,6 @@ from sitl.sensors import (
 )
 from sitl.sensors.gps import ned_offset_to_geodetic
 from sitl.sensors.noise import DelayLine, stream_seed
-from sitl.truth import Truth
 
 DT_S = 0.004  # the physics step of PX4 lockstep (250 Hz)
 G = STANDARD_GRAVITY_MPS2
@@ -501,7 +502,7 @@ def test_faults_injected_through_the_suite_and_unsupported_ones_refused():
 
 
 def test_faults_by_short_name_and_open_ended_faults_ended_by_kind():
-    # the failure injection (sitl/faults.py) says accel, gyro, mag, baro and
+    # the failure injection (sitl/sim/faults.py) says accel, gyro, mag, baro and
     # injects NAME@T, then ends it with NAME-restore@T
     suite = SensorSuite(SensorSuiteConfig(seed=2))
     assert suite["baro"] is suite.barometer and suite["accel"] is suite.accelerometer
@@ -520,7 +521,7 @@ def test_faults_by_short_name_and_open_ended_faults_ended_by_kind():
 
 def test_a_seed_sequence_seeds_as_its_entropy_and_spawn_key():
     assert run(Gps(seed=np.random.SeedSequence(12)), 1.0) == run(Gps(seed=12), 1.0)
-    child = np.random.SeedSequence(12).spawn(2)[1]  # as sitl/world.py hands it out
+    child = np.random.SeedSequence(12).spawn(2)[1]  # as sitl/sim/world.py hands it out
     suite = SensorSuite(SensorSuiteConfig(seed=child))
     assert stream(suite, 0.1) == stream(SensorSuite(SensorSuiteConfig(seed=child)), 0.1)
     assert run(Gps(seed=child), 1.0) != run(Gps(seed=12), 1.0)
@@ -582,7 +583,7 @@ def test_magnetometer_evaluates_the_field_once_per_cell():
 
 
 def test_real_wmm_declination_reaches_the_magnetic_heading():
-    magnetic = pytest.importorskip("sitl.magnetic")
+    magnetic = pytest.importorskip("sitl.environment.magnetic")
     mag = Magnetometer(noise_scale=0.0)
     declination = magnetic.declination_deg(LAT0, LON0, ALT0, mag.decimal_year)
     assert 2.0 < declination < 5.0  # Zurich, 2026: about +3.5 deg (east)

@@ -5,17 +5,17 @@ import math
 import numpy as np
 import pytest
 
-from sitl.aircraft import ModelOptions, load_aircraft
-from sitl.environment import Environment
-from sitl.simulation import (
+from sitl.environment.conditions import Environment
+from sitl.model.state import Controls
+from sitl.profile.aircraft import ModelOptions, load_aircraft
+from sitl.sim.simulation import (
     CrashError,
     InvalidControlsError,
     NonFiniteStateError,
     Simulation,
     SimulationConfig,
 )
-from sitl.state import Controls
-from sitl.trim import trim
+from sitl.sim.trim import trim
 
 C172 = load_aircraft("c172")
 ENV = Environment()

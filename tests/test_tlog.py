@@ -21,7 +21,7 @@ os.environ.setdefault("MAVLINK20", "1")
 from pymavlink.dialects.v20 import common as mavlink
 from recorded_flight import EPOCH_US, fly_recorded
 
-from bridge.record_format import (
+from bridge.recording.format import (
     CONFIG_PREFIX,
     SIM_COMPONENT_ID,
     TextAssembler,
@@ -29,10 +29,10 @@ from bridge.record_format import (
     text_chunks,
     world_config_from_json,
 )
-from bridge.recorder import TlogRecorder
-from bridge.recording import load_recording
-from bridge.tlog import TlogError, TlogWriter, read_messages, read_records
-from sitl.state import Controls
+from bridge.recording.reader import load_recording
+from bridge.recording.recorder import TlogRecorder
+from bridge.recording.tlog import TlogError, TlogWriter, read_messages, read_records
+from sitl.model.state import Controls
 
 DURATION_S = 10.0
 STEPS = 2500

@@ -16,9 +16,9 @@ import sys
 import numpy as np
 import pytest
 
-from sitl import turbulence
 from sitl.constants import FOOT_M, KNOT_MPS
-from sitl.turbulence import (
+from sitl.environment import turbulence
+from sitl.environment.turbulence import (
     TURBULENCE_LIGHT,
     TURBULENCE_MODERATE,
     TURBULENCE_SEVERE,
@@ -336,7 +336,7 @@ def test_incomplete_gamma_series_and_closed_form_meet():
 
 PROGRAM = """
 import json
-from sitl.turbulence import DrydenTurbulence
+from sitl.environment.turbulence import DrydenTurbulence
 gen = DrydenTurbulence("severe", 99, 0.004)
 print(json.dumps([gen.step(60.0 + 0.1 * k, 30.0) for k in range(300)]))
 """

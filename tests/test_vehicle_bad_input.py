@@ -16,9 +16,9 @@ from vehicle_harness import HOME, Gcs, VehicleHarness
 
 os.environ.setdefault("MAVLINK20", "1")
 
-from bridge.mission_protocol import MAX_MISSION_ITEMS
-from bridge.vehicle_telemetry import S as M
-from sitl.autopilot.mission import MissionItem
+from bridge.vehicle.mission_protocol import MAX_MISSION_ITEMS
+from bridge.vehicle.telemetry import S as M
+from sitl.autopilot.mission.executor import MissionItem
 
 GOOD = [MissionItem.waypoint(*HOME.to_geodetic(2000.0, 0.0), 300.0)] * 2
 

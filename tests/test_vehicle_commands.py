@@ -9,9 +9,9 @@ import time
 import pytest
 from vehicle_harness import HOME, Gcs, VehicleHarness, distance_m
 
-from bridge.vehicle_telemetry import S as M
+from bridge.vehicle.telemetry import S as M
 from sitl.autopilot.autopilot import Mode
-from sitl.autopilot.mission import MissionItem
+from sitl.autopilot.mission.executor import MissionItem
 
 MISSION = [
     MissionItem.waypoint(*HOME.to_geodetic(3000.0, 3000.0), 300.0),

@@ -10,7 +10,7 @@ give:
 1. connect: ``online system 1``, ``Mode MANUAL``, the parameters received
    (MAVProxy tries MAVFTP first; the vehicle refuses it, it falls back to
    PARAM_REQUEST_LIST);
-2. ``wp load FILE``: a QGC WPL 110 file written by sitl.autopilot.mission_files
+2. ``wp load FILE``: a QGC WPL 110 file written by sitl.autopilot.mission.files
    (home, NAV_TAKEOFF to 60 m, three waypoints at 80 m along the runway heading,
    NAV_LOITER_UNLIM), ``Sent all 6 waypoints`` and the MISSION_ACK; ``wp list``
    gives the same items back;
@@ -39,10 +39,10 @@ import pytest
 from clients.mavproxy_process import MAVPROXY, MAVPROXY_EXIT_STATUS, MavProxy
 from clients.vehicle_process import SitlVehicle, free_udp_port
 
-from bridge.builtin_run import HOME_ELEVATION_M, HOME_HEADING_DEG, HOME_LAT_DEG, HOME_LON_DEG
-from sitl.autopilot.guidance import LocalFrame
-from sitl.autopilot.mission import Command, MissionItem
-from sitl.autopilot.mission_files import MissionFile, save_mission
+from bridge.run.builtin import HOME_ELEVATION_M, HOME_HEADING_DEG, HOME_LAT_DEG, HOME_LON_DEG
+from sitl.autopilot.control.guidance import LocalFrame
+from sitl.autopilot.mission.executor import Command, MissionItem
+from sitl.autopilot.mission.files import MissionFile, save_mission
 
 pytestmark = pytest.mark.skipif(MAVPROXY is None, reason="pip install MAVProxy (the test extra)")
 

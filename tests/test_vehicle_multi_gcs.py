@@ -12,9 +12,9 @@ from vehicle_harness import HOME, Gcs, VehicleHarness
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil
 
-from bridge.vehicle_telemetry import S as M
+from bridge.vehicle.telemetry import S as M
 from sitl.autopilot.autopilot import Mode
-from sitl.autopilot.mission import MissionItem
+from sitl.autopilot.mission.executor import MissionItem
 
 
 def vehicle_beat(gcs: Gcs, condition=lambda m: True, timeout_s: float = 3.0):

@@ -14,8 +14,8 @@ import time
 import pytest
 from vehicle_harness import HOME, Gcs, VehicleHarness
 
-from bridge.vehicle import DEFAULT_RATES_HZ
-from bridge.vehicle_telemetry import S
+from bridge.vehicle.telemetry import S
+from bridge.vehicle.vehicle import DEFAULT_RATES_HZ
 from sitl.autopilot.param_table import ParamTable
 from sitl.autopilot.params import params_for
 

@@ -5,31 +5,31 @@ import re
 
 import pytest
 
-from bridge.mavlink_endpoints import EndpointUrl
-from bridge.mission_protocol import (
+from bridge.mavlink.endpoints import EndpointUrl
+from bridge.vehicle.mission_protocol import (
     MissionRefusedError,
     WireItem,
     check_item,
     from_mission_item,
     to_mission_item,
 )
-from bridge.vehicle import MavlinkVehicle
-from bridge.vehicle_modes import (
+from bridge.vehicle.modes import (
     IDENTITIES,
     custom_mode,
     decode_mode,
     decode_set_mode_message,
     identity_named,
 )
-from bridge.vehicle_telemetry import S as M
-from bridge.vehicle_telemetry import landed_state, statustext
+from bridge.vehicle.telemetry import S as M
+from bridge.vehicle.telemetry import landed_state, statustext
+from bridge.vehicle.vehicle import MavlinkVehicle
 from sitl.autopilot.autopilot import Mode
-from sitl.autopilot.guidance import LocalFrame
-from sitl.autopilot.landing import LandPhase
-from sitl.autopilot.mission import Command, MissionItem
+from sitl.autopilot.control.guidance import LocalFrame
+from sitl.autopilot.control.landing import LandPhase
+from sitl.autopilot.control.takeoff import TakeoffPhase
+from sitl.autopilot.mission.executor import Command, MissionItem
 from sitl.autopilot.param_table import MAX_NAME_LENGTH, ParamTable
 from sitl.autopilot.params import C172_PARAMS
-from sitl.autopilot.takeoff import TakeoffPhase
 
 ARDUPILOT = IDENTITIES["ardupilot"]
 PX4 = IDENTITIES["px4"]

@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from sitl.turbulence import DrydenTurbulence, gust_to_ned
-from sitl.wind import (
+from sitl.environment.turbulence import DrydenTurbulence, gust_to_ned
+from sitl.environment.wind import (
     DiscreteGust,
     SteadyWind,
     WindConfig,

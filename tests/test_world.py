@@ -7,11 +7,12 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from sitl import atmosphere, ground, magnetic
-from sitl.aircraft import load_aircraft
-from sitl.environment import Environment
-from sitl.faults import ScheduledFault
-from sitl.outputs import O_AIRSPEED, O_ROLL
+from sitl.environment import atmosphere, magnetic
+from sitl.environment.conditions import Environment
+from sitl.model import ground
+from sitl.model.outputs import O_AIRSPEED, O_ROLL
+from sitl.model.state import Controls
+from sitl.profile.aircraft import load_aircraft
 from sitl.sensors import (
     AccelReading,
     BaroReading,
@@ -20,10 +21,10 @@ from sitl.sensors import (
     MagReading,
     SensorSuiteConfig,
 )
-from sitl.simulation import SITL_DT_S
-from sitl.state import Controls
-from sitl.trim import steady_engine, trim
-from sitl.world import World, WorldConfig
+from sitl.sim.faults import ScheduledFault
+from sitl.sim.simulation import SITL_DT_S
+from sitl.sim.trim import steady_engine, trim
+from sitl.sim.world import World, WorldConfig
 
 C172 = load_aircraft("c172")
 KAEG = {"lat_deg": 35.1452, "lon_deg": -106.7953}  # Double Eagle II, Albuquerque
@@ -54,7 +55,7 @@ def parked():
 def test_at_rest_on_the_runway_for_60_s(parked):
     world, start, readings = parked
     pitch = start.euler_rad[1]
-    g = 9.7966  # normal gravity at 35 deg N, 1.8 km (sitl.navigator)
+    g = 9.7966  # normal gravity at 35 deg N, 1.8 km (sitl.model.navigator)
     accel = np.array([r.specific_force_body_mps2 for r in by_type(readings, AccelReading)])
     assert len(accel) == 250 * 60
     # the specific force, rotated to the level frame, is (0, 0, -g) within the noise

@@ -18,18 +18,18 @@ from dataclasses import FrozenInstanceError, astuple, dataclass, fields, replace
 import numpy as np
 import pytest
 
-from sitl import ground
-from sitl.aircraft import load_aircraft
-from sitl.environment import Environment
-from sitl.faults import ScheduledFault
+from sitl.environment.conditions import Environment
 from sitl.frozen import reading_factory
-from sitl.layout import X_ALT
+from sitl.model import ground
+from sitl.model.layout import X_ALT
+from sitl.model.state import Controls, State
+from sitl.model.truth import Truth
+from sitl.profile.aircraft import load_aircraft
 from sitl.sensors import noise
-from sitl.simulation import CONTACT_CLEARANCE_M, Simulation, gear_reach_m
-from sitl.state import Controls, State
-from sitl.trim import steady_engine, trim
-from sitl.truth import Truth
-from sitl.world import World, WorldConfig
+from sitl.sim.faults import ScheduledFault
+from sitl.sim.simulation import CONTACT_CLEARANCE_M, Simulation, gear_reach_m
+from sitl.sim.trim import steady_engine, trim
+from sitl.sim.world import World, WorldConfig
 
 C172 = load_aircraft("c172")
 FIELD_M = 1779.0  # KAEG [m MSL]

@@ -17,19 +17,19 @@ from typing import Any
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil
 
-from bridge.mavlink_signing import SigningConfig
-from bridge.vehicle import MavlinkVehicle
-from sitl.aircraft import load_aircraft
+from bridge.mavlink.signing import SigningConfig
+from bridge.vehicle.vehicle import MavlinkVehicle
 from sitl.autopilot.autopilot import Mode
-from sitl.autopilot.flight import FlightLoop
-from sitl.autopilot.guidance import LocalFrame
-from sitl.autopilot.mission import MissionItem
+from sitl.autopilot.control.guidance import LocalFrame
+from sitl.autopilot.flight.loop import FlightLoop
+from sitl.autopilot.mission.executor import MissionItem
 from sitl.autopilot.params import params_for
-from sitl.environment import Environment
-from sitl.openloop import SimulateRequest, initial_condition
+from sitl.environment.conditions import Environment
+from sitl.profile.aircraft import load_aircraft
 from sitl.sensors import SensorSuiteConfig
-from sitl.simulation import SITL_DT_S, SimulationConfig
-from sitl.world import WorldConfig
+from sitl.sim.openloop import SimulateRequest, initial_condition
+from sitl.sim.simulation import SITL_DT_S, SimulationConfig
+from sitl.sim.world import WorldConfig
 
 HOME = LocalFrame(35.1452, -106.7953, 1779.0)  # Double Eagle II (KAEG), runway 04
 RUNWAY_HEADING_DEG = 40.0

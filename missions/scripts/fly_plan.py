@@ -4,7 +4,7 @@
                                         [--no-rtl] [--rtl-wait S]
 
 PLAN is a QGC ``.plan`` or a ``QGC WPL 110`` file (read with
-sitl.autopilot.mission_files). The script connects (default ``udpin://0.0.0.0:14540``,
+sitl.autopilot.mission.files). The script connects (default ``udpin://0.0.0.0:14540``,
 where PX4 and ``sitl fly`` send to an SDK), waits for the vehicle's position and
 home, uploads the mission as raw MISSION_ITEM_INTs (ArduPilot-type vehicles get
 the home at seq 0, as they expect; PX4 none), arms, starts the mission, prints
@@ -34,8 +34,8 @@ from mavsdk.asyncio.plugins.telemetry import FlightMode, TelemetryAsync
 from mavsdk.autopilot import Autopilot
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))  # run from a checkout
-from sitl.autopilot.mission import Command
-from sitl.autopilot.mission_files import (
+from sitl.autopilot.mission.executor import Command
+from sitl.autopilot.mission.files import (
     POSITION_COMMANDS,
     MissionFile,
     MissionFileError,

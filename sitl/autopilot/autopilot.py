@@ -7,7 +7,7 @@ One ``update(estimate, dt)`` is the recipe, written once:
     throttle -> inner loops -> Controls
 
 It is called at the loop rate (``params.loop_rate_hz``, ArduPlane's SCHED_LOOP_RATE,
-50 Hz: the caller's schedule, sitl.autopilot.flight) and runs the bracketed
+50 Hz: the caller's schedule, sitl.autopilot.flight.loop) and runs the bracketed
 navigation at ``params.nav_rate_hz`` (10 Hz, ArduPlane's ``navigate`` task) on
 simulated time, holding the target and L1's lateral acceleration in between (the
 bank is made from it every update, as ArduPlane's nav_roll_cd). A mode change or a
@@ -38,13 +38,22 @@ from dataclasses import dataclass, field
 from enum import IntEnum
 from typing import NamedTuple
 
-from sitl.autopilot import control, guidance
-from sitl.autopilot.control import AttitudeState, TecsOutput, TecsState
-from sitl.autopilot.estimator import Estimate
+from sitl.autopilot.control import guidance
+from sitl.autopilot.control import laws as control
+from sitl.autopilot.control.guidance import GuidanceOutput, LocalFrame
+from sitl.autopilot.control.landing import LandingState, LandPhase, landing_step, start_landing
+from sitl.autopilot.control.laws import AttitudeState, TecsOutput, TecsState
+from sitl.autopilot.control.takeoff import (
+    TakeoffPhase,
+    TakeoffState,
+    start_takeoff,
+    takeoff_step,
+    wheel_height_m,
+    wrap_pi,
+)
+from sitl.autopilot.estimator.estimator import Estimate
 from sitl.autopilot.failsafe import FailsafeAction, FailsafeContext, Failsafes
-from sitl.autopilot.guidance import GuidanceOutput, LocalFrame
-from sitl.autopilot.landing import LandingState, LandPhase, landing_step, start_landing
-from sitl.autopilot.mission import (
+from sitl.autopilot.mission.executor import (
     TAKEOFF_ALT_TOLERANCE_M,
     Command,
     MissionExecutor,
@@ -54,16 +63,8 @@ from sitl.autopilot.mission import (
     NavTarget,
 )
 from sitl.autopilot.params import AutopilotParams
-from sitl.autopilot.takeoff import (
-    TakeoffPhase,
-    TakeoffState,
-    start_takeoff,
-    takeoff_step,
-    wheel_height_m,
-    wrap_pi,
-)
 from sitl.constants import STANDARD_GRAVITY_MPS2
-from sitl.state import Controls
+from sitl.model.state import Controls
 
 # A start counts as on the ground below this wheel height [m] (and below the rotate
 # speed, nearly still): the barometer may read a few metres off at rest (2-3 m seen),

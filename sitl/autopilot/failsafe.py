@@ -27,8 +27,8 @@ positions north/east of home [m].
 import math
 from dataclasses import dataclass
 
-from sitl.autopilot.estimator import Estimate
-from sitl.autopilot.mission import NavPosition
+from sitl.autopilot.estimator.estimator import Estimate
+from sitl.autopilot.mission.executor import NavPosition
 from sitl.autopilot.params import AutopilotParams
 
 # After a GPS loss the hold goes on this long [s] with the fix back before the RTL:

@@ -8,7 +8,7 @@ airspeed in cm/s, ``THR_MAX`` a percentage. ``ParamSpec.scale`` converts: wire v
 (``TKOFF_PTCH_RATE``, ``LAND_BRAKE_DELAY``).
 
 The ``SIM_*`` parameters are failure injection and weather, as in ArduPilot's SITL:
-setting one gives the ``ScheduledFault`` (sitl.faults) or the wind the world takes.
+setting one gives the ``ScheduledFault`` (sitl.sim.faults) or the wind the world takes.
 
 Pure: no MAVLink, no sockets. ``ParamTable.set`` checks the range and the
 AutopilotParams' own validation and raises ``ValueError`` naming what is wrong; the
@@ -20,7 +20,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, fields, replace
 
 from sitl.autopilot.params import AutopilotParams
-from sitl.faults import ScheduledFault
+from sitl.sim.faults import ScheduledFault
 
 CDEG_PER_RAD = 100.0 * 180.0 / math.pi  # centidegrees per radian (ArduPlane *_CD)
 DEG_PER_RAD = 180.0 / math.pi

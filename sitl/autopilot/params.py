@@ -1,7 +1,7 @@
 """The built-in autopilot's gains and limits: one frozen set per aircraft profile.
 
 Every field carries its unit in its name or its comment. Surface outputs are the
-normalised controls of ``sitl.state.Controls`` (aileron, elevator, rudder in [-1, 1],
+normalised controls of ``sitl.model.state.Controls`` (aileron, elevator, rudder in [-1, 1],
 the book's signs; throttle in [0, 1]), so a gain such as ``roll_kp`` is "aileron per
 radian of roll error". The names follow ArduPlane's parameters where one exists
 (RLL2SRV_*, PTCH2SRV_*, YAW2SRV_*, TECS_*, NAVL1_*, WP_RADIUS, WP_LOITER_RAD,
@@ -111,7 +111,7 @@ class AutopilotParams:
     min_alt_margin_m: float = 10.0  # climb this far above the floor before going on [m]
     fence_radius_m: float = 0.0  # geofence circle about home; 0: off (FENCE_RADIUS)
     # --- rates (SCHED_LOOP_RATE; ArduPlane's navigate task): attitude and TECS run at
-    # loop_rate_hz (a divisor of the physics rate: sitl.autopilot.flight), navigation
+    # loop_rate_hz (a divisor of the physics rate: sitl.autopilot.flight.loop), navigation
     # (mission, L1, failsafe checks) at nav_rate_hz; controls are held in between
     loop_rate_hz: float = ARDUPLANE_SCHED_LOOP_RATE_HZ  # [Hz]
     nav_rate_hz: float = ARDUPLANE_NAVIGATE_RATE_HZ  # [Hz]
@@ -192,8 +192,8 @@ class AutopilotParams:
         return problems
 
 
-# c172: the JSBSim-matched Cessna 172 (sitl/aircraft/c172.toml) at 50 m/s TAS. Trim
-# values from sitl.trim at 50 m/s, 2600 m MSL, ISA (elevator 0.0095, throttle 0.77).
+# c172: the JSBSim-matched Cessna 172 (sitl/profile/data/c172.toml) at 50 m/s TAS. Trim
+# values from sitl.sim.trim at 50 m/s, 2600 m MSL, ISA (elevator 0.0095, throttle 0.77).
 # The load factor feed-forward is the TurnPilot's of tests/test_world.py (0.45).
 C172_PARAMS = AutopilotParams(
     profile="c172",
@@ -238,7 +238,7 @@ C172_PARAMS = AutopilotParams(
     rtl_alt_rel_m=None,
 )
 
-# book-c172: R. A. Motes' model (sitl/aircraft/book-c172.toml), which trims at 44 m/s
+# book-c172: R. A. Motes' model (sitl/profile/data/book-c172.toml), which trims at 44 m/s
 # with alpha 0 at sea level and whose lift hardly changes with alpha (C_Lalpha 0.01):
 # the same structure with the book's cruise speed; the gains are scaled to its
 # weaker elevator (C_mde 0.2 against the c172's 0.55 per unit travel) and its strong

@@ -1,4 +1,4 @@
-"""Sensor models: each reads a ``sitl.truth.Truth`` snapshot, never the simulator.
+"""Sensor models: each reads a ``sitl.model.truth.Truth`` snapshot, never the simulator.
 
 One file per sensor (imu, barometer, airspeed, gps, magnetometer), the shared error
 processes, latency line and faults in ``noise``, and ``SensorSuite`` (``suite``) that

@@ -8,8 +8,8 @@ hPa: the bridge converts.
 
 from dataclasses import dataclass
 
+from sitl.model.truth import Truth
 from sitl.sensors.noise import FaultEffects, NoiseSpec, Seed, Sensor, reading_factory
-from sitl.truth import Truth
 
 # Sample rate [Hz]: as the barometer (50 Hz); the brief's rate for the airspeed sensor.
 AIRSPEED_RATE_HZ = 50.0

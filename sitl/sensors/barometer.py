@@ -9,6 +9,7 @@ Gauss-Markov process of a few Pa (the relative accuracy of a MEMS barometer).
 
 from dataclasses import dataclass
 
+from sitl.model.truth import Truth
 from sitl.sensors.noise import (
     FaultEffects,
     NoiseSpec,
@@ -17,7 +18,6 @@ from sitl.sensors.noise import (
     random_walk_for_steady_state,
     reading_factory,
 )
-from sitl.truth import Truth
 
 # Gazebo-classic models/plane/plane.sdf.jinja: barometer_plugin <pubRate>50</pubRate>
 # ("averages the supported Baro device ODR in PX4", gazebo_barometer_plugin.h).

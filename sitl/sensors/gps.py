@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from enum import IntEnum
 
 from sitl.constants import WGS84_E2, WGS84_SEMI_MAJOR_AXIS_M
+from sitl.model.truth import Truth
 from sitl.sensors.noise import (
     FaultEffects,
     FaultKind,
@@ -24,7 +25,6 @@ from sitl.sensors.noise import (
     random_walk_for_steady_state,
     reading_factory,
 )
-from sitl.truth import Truth
 
 # Rate [Hz]: the brief's 10 Hz (PX4 takes HIL_GPS at 5-20 Hz, PROTOCOL.md section 1).
 GPS_RATE_HZ = 10.0

@@ -17,6 +17,7 @@ change is the accelerometer's turn-on bias (see ACCEL_TURN_ON_BIAS_SIGMA_MPS2).
 from dataclasses import dataclass
 
 from sitl.constants import DEG
+from sitl.model.truth import Truth
 from sitl.sensors.noise import (
     FaultEffects,
     NoiseSpec,
@@ -25,7 +26,6 @@ from sitl.sensors.noise import (
     reading_factory,
     white_sigma_from_density,
 )
-from sitl.truth import Truth
 
 # PX4's IMU integration rate: parameter IMU_INTEG_RATE, default 250 Hz, and the rate of
 # HIL_SENSOR that PX4 SITL expects (PROTOCOL.md section 1).

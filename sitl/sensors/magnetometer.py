@@ -1,6 +1,6 @@
 """The magnetometer: the Earth's field in body FRD [gauss].
 
-The main field in NED comes from the World Magnetic Model (``sitl.magnetic``,
+The main field in NED comes from the World Magnetic Model (``sitl.environment.magnetic``,
 WMM2025) at the aircraft's position and the sample date, and is rotated into the
 body by the attitude (b_body = C^T b_ned, C the body -> NED matrix of the truth's
 quaternion). The NED field varies by a few nT per km, far below the sensor noise, so
@@ -14,11 +14,12 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from datetime import date
 
-from sitl import frames, magnetic
+from sitl import frames
+from sitl.compile.jit import kernel
 from sitl.constants import DEG, WGS84_SEMI_MAJOR_AXIS_M
-from sitl.jit import kernel
+from sitl.environment import magnetic
+from sitl.model.truth import Truth
 from sitl.sensors.noise import FaultEffects, NoiseSpec, Seed, Sensor, reading_factory
-from sitl.truth import Truth
 
 # A field model: (lat [deg], lon [deg], alt [m], decimal year) -> (north, east, down) [G].
 FieldModel = Callable[[float, float, float, float], tuple[float, float, float]]

@@ -29,6 +29,7 @@ from datetime import date
 from pathlib import Path
 from typing import Any
 
+from sitl.model.truth import Truth
 from sitl.sensors.airspeed import AirspeedConfig, AirspeedReading, AirspeedSensor
 from sitl.sensors.barometer import Barometer, BarometerConfig, BaroReading
 from sitl.sensors.gps import Gps, GpsConfig, GpsReading
@@ -42,7 +43,6 @@ from sitl.sensors.imu import (
 )
 from sitl.sensors.magnetometer import FieldModel, Magnetometer, MagnetometerConfig, MagReading
 from sitl.sensors.noise import Fault, FaultKind, Seed, Sensor
-from sitl.truth import Truth
 
 Reading = AccelReading | GyroReading | MagReading | BaroReading | AirspeedReading | GpsReading
 
@@ -57,7 +57,7 @@ SENSOR_CONFIG_TYPES: dict[str, type] = {
     "gps": GpsConfig,
 }
 SENSOR_NAMES = tuple(SENSOR_CONFIG_TYPES)
-# Short names, as the failure injection writes them (sitl/faults.py: accel, gyro, ...).
+# Short names, as the failure injection writes them (sitl/sim/faults.py: accel, gyro, ...).
 SENSOR_ALIASES = {
     "accel": "accelerometer",
     "gyro": "gyroscope",

@@ -17,9 +17,9 @@ from collections.abc import Sequence
 
 from clients.line_process import LineProcess
 
-SITL = [sys.executable, "-m", "sitl.cli"]
+SITL = [sys.executable, "-m", "bridge.cli"]
 START_TIMEOUT_S = 180.0  # wall: imports and a cold numba cache on a busy machine
-FIRST_EVENT = r"^t +[0-9.]+ s: "  # bridge.builtin_run's event lines
+FIRST_EVENT = r"^t +[0-9.]+ s: "  # bridge.run.builtin's event lines
 
 
 def free_udp_port() -> int:

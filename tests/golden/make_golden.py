@@ -19,17 +19,17 @@ tests/golden/c172_circuit.toml holds the expected outcome.
 import sys
 from pathlib import Path
 
-from bridge.recorder import TlogRecorder
-from sitl.aircraft import load_aircraft
-from sitl.autopilot.flight import FlightLoop
-from sitl.autopilot.guidance import LocalFrame
-from sitl.autopilot.mission import MissionItem
-from sitl.environment import Environment
-from sitl.faults import ScheduledFault
-from sitl.simulation import SimulationConfig
-from sitl.trim import trim
-from sitl.wind import SteadyWind
-from sitl.world import WorldConfig
+from bridge.recording.recorder import TlogRecorder
+from sitl.autopilot.control.guidance import LocalFrame
+from sitl.autopilot.flight.loop import FlightLoop
+from sitl.autopilot.mission.executor import MissionItem
+from sitl.environment.conditions import Environment
+from sitl.environment.wind import SteadyWind
+from sitl.profile.aircraft import load_aircraft
+from sitl.sim.faults import ScheduledFault
+from sitl.sim.simulation import SimulationConfig
+from sitl.sim.trim import trim
+from sitl.sim.world import WorldConfig
 
 GOLDEN = Path(__file__).with_name("c172_circuit.tlog")
 EPOCH_US = 1_767_225_600_000_000  # 2026-01-01T00:00:00Z

@@ -1,0 +1,599 @@
+"""The MAVLink mission protocol of the vehicle: upload, download, clear, set current.
+
+One ``MissionProtocol`` serves every client. Uploads are kept per (peer,
+mission_type): MISSION_COUNT -> the vehicle asks for each item in turn (MISSION_
+REQUEST_INT, or MISSION_REQUEST to a client that answers with plain MISSION_ITEM)
+-> one MISSION_ACK after the last item. Each item is checked as it arrives; the
+first bad one ends the upload with the matching MAV_MISSION_* result and the
+mission flown before stays (nothing changes until the last item is in). A request
+unanswered for ``RETRY_S`` of wall time is sent again, ``RETRIES`` times, then the
+upload is dropped (the clients' own timeouts are 0.5 s with 5 retries).
+
+Seq 0 and home (ArduPilot identity). ArduPilot keeps home at seq 0: MAVProxy,
+QGroundControl's APM plugin and waypoint files send home there, in an absolute
+frame (MAV_FRAME_GLOBAL or GLOBAL_INT). MAVSDK's Mission plugin sends its first real
+waypoint at seq 0 in MAV_FRAME_GLOBAL_RELATIVE_ALT_INT. So with ``home_at_seq0`` an
+upload whose item 0 is a NAV_WAYPOINT in an absolute frame is read as home-plus-
+mission (item 0 is not flown), and any other as a mission from seq 0. The wire
+numbering follows the last upload: ``offset`` (1 with home at seq 0, else 0) turns
+the autopilot's item index into the seq that MISSION_CURRENT, MISSION_ITEM_REACHED,
+downloads and DO_JUMP use. A download gives back what was uploaded, with seq 0 the
+vehicle's current home when the home slot is in use. Without ``home_at_seq0`` (PX4
+and generic identities) seq 0 is always an item, as PX4 does.
+
+Only MAV_MISSION_TYPE_MISSION is stored. FENCE and RALLY lists are empty: a download
+says 0 items, an upload is refused with MAV_MISSION_UNSUPPORTED. Any other
+mission_type gets MAV_MISSION_INVALID. Degrees E7 and MAVLink frames appear only
+here and in bridge/vehicle/vehicle.py; the autopilot gets ``MissionItem``s in SI.
+"""
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+from typing import Any, ClassVar
+
+from bridge.mavlink.endpoints import Peer, mavlink
+from sitl.autopilot.control.guidance import LocalFrame
+from sitl.autopilot.mission.executor import Command, MissionItem
+
+# The most items one mission may have (NO_SPACE beyond): ArduPilot's storage without
+# an SD card holds 724 items on a Pixhawk 1; we take a round number below it.
+MAX_MISSION_ITEMS = 700
+# Altitudes beyond this [m] (above home or MSL) are refused: no aircraft here flies there.
+MAX_ALTITUDE_M = 100_000.0
+RETRY_S = 0.5  # wall seconds before an unanswered MISSION_REQUEST is sent again
+RETRIES = 5
+DEGE7 = 1.0e7
+
+FRAME_GLOBAL = mavlink.MAV_FRAME_GLOBAL  # 0: alt MSL
+FRAME_MISSION = mavlink.MAV_FRAME_MISSION  # 2: no position
+FRAME_GLOBAL_RELATIVE = mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT  # 3: alt above home
+FRAME_GLOBAL_INT = mavlink.MAV_FRAME_GLOBAL_INT  # 5
+FRAME_GLOBAL_RELATIVE_INT = mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT  # 6
+ABSOLUTE_FRAMES = frozenset({FRAME_GLOBAL, FRAME_GLOBAL_INT})
+RELATIVE_FRAMES = frozenset({FRAME_GLOBAL_RELATIVE, FRAME_GLOBAL_RELATIVE_INT})
+GLOBAL_FRAMES = ABSOLUTE_FRAMES | RELATIVE_FRAMES
+TYPE_MISSION = mavlink.MAV_MISSION_TYPE_MISSION
+TYPE_FENCE = mavlink.MAV_MISSION_TYPE_FENCE
+TYPE_RALLY = mavlink.MAV_MISSION_TYPE_RALLY
+TYPE_ALL = mavlink.MAV_MISSION_TYPE_ALL
+EMPTY_TYPES = frozenset({TYPE_FENCE, TYPE_RALLY})
+
+# Commands the autopilot flies (sitl.autopilot.mission.executor.Command), and which have a position.
+SUPPORTED_COMMANDS = frozenset(int(c) for c in Command)
+POSITION_COMMANDS = frozenset(
+    {
+        Command.NAV_WAYPOINT,
+        Command.NAV_LOITER_UNLIM,
+        Command.NAV_LOITER_TURNS,
+        Command.NAV_LOITER_TIME,
+        Command.NAV_LAND,
+    }
+)
+GUIDED_CURRENT = 2  # MISSION_ITEM(_INT).current = 2: a guided-mode target (ArduPilot)
+ALTITUDE_CURRENT = 3  # current = 3: change the altitude only (ArduPilot)
+
+
+@dataclass(frozen=True)
+class WireItem:
+    """A mission item as on the wire, positions in degrees (float) and metres."""
+
+    seq: int
+    frame: int
+    command: int
+    current: int
+    autocontinue: int
+    param1: float
+    param2: float
+    param3: float
+    param4: float
+    x: float  # latitude [deg] in a global frame, else the raw param5
+    y: float  # longitude [deg] in a global frame, else the raw param6
+    z: float  # altitude [m] (frame's reference) or param7
+    mission_type: int = TYPE_MISSION
+
+    @classmethod
+    def of(cls, message: Any) -> "WireItem":
+        """From a MISSION_ITEM_INT (degE7) or MISSION_ITEM (float degrees)."""
+        is_int = message.get_type() == "MISSION_ITEM_INT"
+        scale = DEGE7 if is_int and message.frame in GLOBAL_FRAMES else 1.0
+        return cls(
+            seq=message.seq,
+            frame=message.frame,
+            command=message.command,
+            current=message.current,
+            autocontinue=message.autocontinue,
+            param1=message.param1,
+            param2=message.param2,
+            param3=message.param3,
+            param4=message.param4,
+            x=message.x / scale,
+            y=message.y / scale,
+            z=message.z,
+            mission_type=getattr(message, "mission_type", TYPE_MISSION),
+        )
+
+    def message(self, target: tuple[int, int], as_int: bool) -> Any:
+        """The MISSION_ITEM_INT (or MISSION_ITEM) for ``target`` (system, component)."""
+        if as_int:
+            scale = DEGE7 if self.frame in GLOBAL_FRAMES else 1.0
+            return mavlink.MAVLink_mission_item_int_message(
+                target[0],
+                target[1],
+                self.seq,
+                self.frame,
+                self.command,
+                self.current,
+                self.autocontinue,
+                self.param1,
+                self.param2,
+                self.param3,
+                self.param4,
+                _int32(self.x * scale),
+                _int32(self.y * scale),
+                self.z,
+                self.mission_type,
+            )
+        return mavlink.MAVLink_mission_item_message(
+            target[0],
+            target[1],
+            self.seq,
+            self.frame,
+            self.command,
+            self.current,
+            self.autocontinue,
+            self.param1,
+            self.param2,
+            self.param3,
+            self.param4,
+            self.x,
+            self.y,
+            self.z,
+            self.mission_type,
+        )
+
+
+def _int32(value: float) -> int:
+    if not math.isfinite(value):
+        return 0
+    return max(-(2**31), min(2**31 - 1, round(value)))
+
+
+class MissionRefusedError(ValueError):
+    """An item (or count) the vehicle refuses: the MAV_MISSION_RESULT and why."""
+
+    def __init__(self, result: int, reason: str) -> None:
+        """``result``: MAV_MISSION_*; ``reason``: for the STATUSTEXT."""
+        super().__init__(reason)
+        self.result = result
+
+
+def check_item(item: WireItem, count: int) -> None:
+    """Refuse an item the autopilot cannot fly (MissionRefusedError with the matching result)."""
+    where = f"item {item.seq}"
+    if item.command not in SUPPORTED_COMMANDS:
+        raise MissionRefusedError(
+            mavlink.MAV_MISSION_UNSUPPORTED, f"{where}: command {item.command} not supported"
+        )
+    has_position = item.command in POSITION_COMMANDS or (
+        item.command == Command.DO_SET_HOME and item.param1 != 1.0
+    )
+    needs_global = has_position or item.command == Command.NAV_TAKEOFF
+    allowed = GLOBAL_FRAMES if needs_global else GLOBAL_FRAMES | {FRAME_MISSION}
+    if item.frame not in allowed:
+        raise MissionRefusedError(
+            mavlink.MAV_MISSION_UNSUPPORTED_FRAME,
+            f"{where}: frame {item.frame} not supported for command {item.command}",
+        )
+    if has_position:
+        if not (math.isfinite(item.x) and -90.0 <= item.x <= 90.0):
+            raise MissionRefusedError(
+                mavlink.MAV_MISSION_INVALID_PARAM5_X, f"{where}: latitude {item.x} not in [-90, 90]"
+            )
+        if not (math.isfinite(item.y) and -180.0 <= item.y <= 180.0):
+            raise MissionRefusedError(
+                mavlink.MAV_MISSION_INVALID_PARAM6_Y,
+                f"{where}: longitude {item.y} not in [-180, 180]",
+            )
+    if needs_global and not (math.isfinite(item.z) and abs(item.z) <= MAX_ALTITUDE_M):
+        raise MissionRefusedError(
+            mavlink.MAV_MISSION_INVALID_PARAM7,
+            f"{where}: altitude {item.z} not within +-{MAX_ALTITUDE_M:.0f} m",
+        )
+    if item.command == Command.DO_JUMP and not (
+        math.isfinite(item.param1) and 0 <= item.param1 < count
+    ):
+        raise MissionRefusedError(
+            mavlink.MAV_MISSION_INVALID_PARAM1, f"{where}: DO_JUMP to {item.param1}: no such item"
+        )
+    if item.command == Command.DO_CHANGE_SPEED and not math.isfinite(item.param2):
+        raise MissionRefusedError(
+            mavlink.MAV_MISSION_INVALID_PARAM2, f"{where}: speed {item.param2}"
+        )
+
+
+def _finite_or(value: float, default: float = 0.0) -> float:
+    return value if math.isfinite(value) else default
+
+
+def to_mission_item(item: WireItem, home: LocalFrame, offset: int) -> MissionItem:
+    """A checked WireItem as the autopilot's MissionItem (alt above home [m], SI)."""
+    alt = _finite_or(item.z)
+    if item.frame in ABSOLUTE_FRAMES:
+        alt -= home.alt_msl_m
+    param1 = _finite_or(item.param1)
+    if item.command == Command.DO_JUMP:
+        param1 -= offset
+    positioned = item.frame in GLOBAL_FRAMES
+    return MissionItem(
+        command=item.command,
+        lat_deg=item.x if positioned else 0.0,
+        lon_deg=item.y if positioned else 0.0,
+        alt_m=alt if positioned else 0.0,
+        param1=param1,
+        param2=_finite_or(item.param2),
+        param3=_finite_or(item.param3),
+        param4=_finite_or(item.param4),
+    )
+
+
+def from_mission_item(seq: int, item: MissionItem, offset: int) -> WireItem:
+    """The autopilot's MissionItem on the wire (frame GLOBAL_RELATIVE_ALT_INT or MISSION)."""
+    positioned = item.command in POSITION_COMMANDS or item.command in (
+        Command.NAV_TAKEOFF,
+        Command.DO_SET_HOME,
+    )
+    param1 = item.param1 + offset if item.command == Command.DO_JUMP else item.param1
+    return WireItem(
+        seq=seq,
+        frame=FRAME_GLOBAL_RELATIVE_INT if positioned else FRAME_MISSION,
+        command=int(item.command),
+        current=0,
+        autocontinue=1,
+        param1=param1,
+        param2=item.param2,
+        param3=item.param3,
+        param4=item.param4,
+        x=item.lat_deg if positioned else 0.0,
+        y=item.lon_deg if positioned else 0.0,
+        z=item.alt_m if positioned else 0.0,
+    )
+
+
+def home_item(home: LocalFrame) -> WireItem:
+    """Seq 0 of an ArduPilot mission: home, NAV_WAYPOINT in MAV_FRAME_GLOBAL (alt MSL)."""
+    return WireItem(
+        0,
+        FRAME_GLOBAL,
+        int(Command.NAV_WAYPOINT),
+        0,
+        1,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        home.lat_deg,
+        home.lon_deg,
+        home.alt_msl_m,
+    )
+
+
+@dataclass
+class Upload:
+    """One client's upload in progress."""
+
+    mission_type: int
+    count: int
+    items: list[WireItem] = field(default_factory=list)
+    use_int: bool = True  # ask with MISSION_REQUEST_INT until the client sends MISSION_ITEM
+    requested_s: float = 0.0  # wall clock of the last request
+    retries: int = 0
+
+
+@dataclass(frozen=True)
+class MissionHost:
+    """What the protocol needs from the vehicle (callbacks; SI in, SI out).
+
+    ``reply(peer, message)`` sends to one peer; ``apply(items)`` gives the autopilot a
+    new mission (a reason string if it refuses); ``home()`` is the vehicle's home;
+    ``current()`` the autopilot's current item index (None: none); ``set_current(i)``
+    jumps to item i (ValueError if it cannot); ``guided(lat, lon, alt_rel)`` flies to a
+    point in GUIDED; ``text(message)`` tells the ground stations (STATUSTEXT).
+    """
+
+    reply: Callable[[Peer, Any], None]
+    apply: Callable[[list[MissionItem]], str | None]
+    home: Callable[[], LocalFrame | None]
+    current: Callable[[], int | None]
+    set_current: Callable[[int], None]
+    guided: Callable[[float, float, float], None]
+    text: Callable[[str], None]
+
+
+class MissionProtocol:
+    """The vehicle's side of the mission protocol for every client (module docstring)."""
+
+    def __init__(
+        self,
+        host: MissionHost,
+        home_at_seq0: bool,
+        own_ids: tuple[int, int],
+        max_items: int = MAX_MISSION_ITEMS,
+    ) -> None:
+        """``own_ids``: the vehicle's (system, component), to ignore what is not for it."""
+        self.host = host
+        self.home_at_seq0 = home_at_seq0
+        self.own_ids = own_ids
+        self.max_items = max_items
+        self.offset = 1 if home_at_seq0 else 0
+        self.wire: list[WireItem] = []  # as uploaded (seq 0 home when offset 1)
+        self.uploads: dict[tuple[Peer, int], Upload] = {}
+        self.refused = 0
+        self.accepted = 0
+
+    # --- the mission the autopilot flies
+    def adopt(self, items: list[MissionItem], home: LocalFrame | None) -> None:
+        """Take the autopilot's mission as the wire mission (a mission set by the runner)."""
+        self.offset = 1 if self.home_at_seq0 else 0
+        wire = [
+            from_mission_item(i + self.offset, item, self.offset) for i, item in enumerate(items)
+        ]
+        if self.offset:
+            home = home if home is not None else LocalFrame(0.0, 0.0, 0.0)
+            wire.insert(0, home_item(home))
+        self.wire = wire if items else []
+
+    @property
+    def total(self) -> int:
+        """Items in the mission, home excluded (MISSION_CURRENT.total)."""
+        return max(0, len(self.wire) - self.offset) if self.wire else 0
+
+    def wire_seq(self, index: int) -> int:
+        """The seq on the wire of the autopilot's item ``index``."""
+        return index + self.offset
+
+    def _items_for_download(self) -> list[WireItem]:
+        if not self.wire:
+            return []
+        items = list(self.wire)
+        home = self.host.home()
+        if self.offset and home is not None:
+            items[0] = home_item(home)
+        current = self.host.current()
+        if current is not None:
+            seq = self.wire_seq(current)
+            items = [replace(w, current=int(w.seq == seq)) for w in items]
+        return items
+
+    # --- the messages
+    def handle(self, peer: Peer, message: Any) -> bool:
+        """Handle a mission message from ``peer``; False if it is not one (or not for us)."""
+        kind = message.get_type()
+        handler = self._HANDLERS.get(kind)
+        if handler is None:
+            return False
+        if not self._for_us(message):
+            return True
+        handler(self, peer, message)
+        return True
+
+    def _for_us(self, message: Any) -> bool:
+        system, component = self.own_ids
+        return message.target_system in (0, system) and message.target_component in (
+            0,
+            component,
+        )
+
+    def _target(self, peer: Peer) -> tuple[int, int]:
+        return (peer.system_id or 0, peer.component_id or 0)
+
+    def _ack(self, peer: Peer, result: int, mission_type: int) -> None:
+        target = self._target(peer)
+        self.host.reply(
+            peer, mavlink.MAVLink_mission_ack_message(target[0], target[1], result, mission_type)
+        )
+
+    def _refuse(self, peer: Peer, refused: MissionRefusedError, mission_type: int) -> None:
+        self.refused += 1
+        self.host.text(f"Mission refused: {refused}")
+        self._ack(peer, refused.result, mission_type)
+
+    def _on_count(self, peer: Peer, message: Any) -> None:
+        mission_type = getattr(message, "mission_type", TYPE_MISSION)
+        self.uploads.pop((peer, mission_type), None)
+        if mission_type in EMPTY_TYPES:
+            refused = MissionRefusedError(
+                mavlink.MAV_MISSION_UNSUPPORTED, f"mission_type {mission_type} not supported"
+            )
+            self._refuse(peer, refused, mission_type)
+            return
+        if mission_type != TYPE_MISSION:
+            refused = MissionRefusedError(
+                mavlink.MAV_MISSION_INVALID, f"mission_type {mission_type}"
+            )
+            self._refuse(peer, refused, mission_type)
+            return
+        if message.count > self.max_items:
+            refused = MissionRefusedError(
+                mavlink.MAV_MISSION_NO_SPACE,
+                f"{message.count} items, more than the limit of {self.max_items}",
+            )
+            self._refuse(peer, refused, mission_type)
+            return
+        if message.count == 0:
+            self._install([], peer, mission_type)
+            return
+        upload = Upload(mission_type, message.count)
+        self.uploads[(peer, mission_type)] = upload
+        self._request(peer, upload)
+
+    def _request(self, peer: Peer, upload: Upload) -> None:
+        seq = len(upload.items)
+        target = self._target(peer)
+        if upload.use_int:
+            request = mavlink.MAVLink_mission_request_int_message(
+                target[0], target[1], seq, upload.mission_type
+            )
+        else:
+            request = mavlink.MAVLink_mission_request_message(
+                target[0], target[1], seq, upload.mission_type
+            )
+        upload.requested_s = time.monotonic()
+        self.host.reply(peer, request)
+
+    def _on_item(self, peer: Peer, message: Any) -> None:
+        mission_type = getattr(message, "mission_type", TYPE_MISSION)
+        upload = self.uploads.get((peer, mission_type))
+        if upload is None:
+            if message.current in (GUIDED_CURRENT, ALTITUDE_CURRENT):
+                self._guided(peer, WireItem.of(message))
+            return  # (a late duplicate of a finished upload: nothing to do)
+        upload.use_int = message.get_type() == "MISSION_ITEM_INT"
+        if message.seq != len(upload.items):
+            if message.seq < len(upload.items):
+                return  # a duplicate: the next request is on its way
+            self._request(peer, upload)  # ahead of what was asked: ask again
+            return
+        item = WireItem.of(message)
+        try:
+            check_item(item, upload.count)
+        except MissionRefusedError as refused:
+            del self.uploads[(peer, mission_type)]
+            self._refuse(peer, refused, mission_type)
+            return
+        upload.items.append(item)
+        upload.retries = 0
+        if len(upload.items) < upload.count:
+            self._request(peer, upload)
+            return
+        del self.uploads[(peer, mission_type)]
+        self._install(upload.items, peer, mission_type)
+
+    def _install(self, items: list[WireItem], peer: Peer, mission_type: int) -> None:
+        """A complete upload: convert, hand to the autopilot, ACK."""
+        offset = (
+            1
+            if self.home_at_seq0
+            and items
+            and items[0].frame in ABSOLUTE_FRAMES
+            and items[0].command == Command.NAV_WAYPOINT
+            else 0
+        )
+        home = self.host.home() or LocalFrame(0.0, 0.0, 0.0)
+        try:
+            flown = [to_mission_item(w, home, offset) for w in items[offset:]]
+        except ValueError as exc:  # (MissionItem or its conversion refusing a value)
+            self._refuse(
+                peer, MissionRefusedError(mavlink.MAV_MISSION_ERROR, str(exc)), mission_type
+            )
+            return
+        reason = self.host.apply(flown)
+        if reason is not None:
+            self._refuse(
+                peer, MissionRefusedError(mavlink.MAV_MISSION_DENIED, reason), mission_type
+            )
+            return
+        self.offset = offset if items else (1 if self.home_at_seq0 else 0)
+        self.wire = list(items)
+        self.accepted += 1
+        self._ack(peer, mavlink.MAV_MISSION_ACCEPTED, mission_type)
+
+    def _guided(self, peer: Peer, item: WireItem) -> None:
+        """A MISSION_ITEM with current 2 (go there in GUIDED) or 3 (new altitude)."""
+        home = self.host.home()
+        if home is None or not (math.isfinite(item.z) and -90 <= item.x <= 90):
+            self._ack(peer, mavlink.MAV_MISSION_ERROR, TYPE_MISSION)
+            return
+        alt = item.z - home.alt_msl_m if item.frame in ABSOLUTE_FRAMES else item.z
+        if item.current == ALTITUDE_CURRENT:
+            self.host.guided(math.nan, math.nan, alt)
+        else:
+            self.host.guided(item.x, item.y, alt)
+        self._ack(peer, mavlink.MAV_MISSION_ACCEPTED, TYPE_MISSION)
+
+    def _on_request_list(self, peer: Peer, message: Any) -> None:
+        mission_type = getattr(message, "mission_type", TYPE_MISSION)
+        if mission_type in EMPTY_TYPES:
+            count = 0
+        elif mission_type == TYPE_MISSION:
+            count = len(self.wire)
+        else:
+            self._ack(peer, mavlink.MAV_MISSION_INVALID, mission_type)
+            return
+        target = self._target(peer)
+        self.host.reply(
+            peer, mavlink.MAVLink_mission_count_message(target[0], target[1], count, mission_type)
+        )
+
+    def _on_request(self, peer: Peer, message: Any) -> None:
+        mission_type = getattr(message, "mission_type", TYPE_MISSION)
+        items = self._items_for_download() if mission_type == TYPE_MISSION else []
+        if not 0 <= message.seq < len(items):
+            self._ack(peer, mavlink.MAV_MISSION_INVALID_SEQUENCE, mission_type)
+            return
+        as_int = message.get_type() == "MISSION_REQUEST_INT"
+        self.host.reply(peer, items[message.seq].message(self._target(peer), as_int))
+
+    def _on_clear(self, peer: Peer, message: Any) -> None:
+        mission_type = getattr(message, "mission_type", TYPE_MISSION)
+        if mission_type in (TYPE_MISSION, TYPE_ALL):
+            reason = self.host.apply([])
+            if reason is not None:
+                self._refuse(
+                    peer, MissionRefusedError(mavlink.MAV_MISSION_DENIED, reason), mission_type
+                )
+                return
+            self.wire = []
+            self.offset = 1 if self.home_at_seq0 else 0
+        elif mission_type not in EMPTY_TYPES:
+            self._ack(peer, mavlink.MAV_MISSION_INVALID, mission_type)
+            return
+        self._ack(peer, mavlink.MAV_MISSION_ACCEPTED, mission_type)
+
+    def _on_set_current(self, peer: Peer, message: Any) -> None:
+        self.set_current_wire(message.seq)
+
+    def set_current_wire(self, seq: int) -> str | None:
+        """Jump to the item at wire ``seq`` (MISSION_SET_CURRENT, command 224); error text."""
+        index = seq - self.offset
+        if self.offset and seq == 0:
+            index = 0  # ArduPilot: seq 0 (home) restarts the mission at its first item
+        try:
+            self.host.set_current(index)
+        except ValueError as exc:
+            self.host.text(f"Set current {seq} refused: {exc}")
+            return str(exc)
+        return None
+
+    def _on_ack(self, peer: Peer, message: Any) -> None:
+        """A client's ACK of a download (or of our refusal): nothing to keep."""
+
+    _HANDLERS: ClassVar[dict[str, Callable[["MissionProtocol", Peer, Any], None]]] = {
+        "MISSION_COUNT": _on_count,
+        "MISSION_ITEM": _on_item,
+        "MISSION_ITEM_INT": _on_item,
+        "MISSION_REQUEST_LIST": _on_request_list,
+        "MISSION_REQUEST": _on_request,
+        "MISSION_REQUEST_INT": _on_request,
+        "MISSION_CLEAR_ALL": _on_clear,
+        "MISSION_SET_CURRENT": _on_set_current,
+        "MISSION_ACK": _on_ack,
+    }
+
+    # --- time
+    def poll(self) -> None:
+        """Ask again for items not answered within RETRY_S; drop uploads out of retries."""
+        if not self.uploads:
+            return
+        now = time.monotonic()
+        for key, upload in list(self.uploads.items()):
+            if now - upload.requested_s < RETRY_S:
+                continue
+            peer = key[0]
+            if upload.retries >= RETRIES or peer not in peer.endpoint.peers:
+                del self.uploads[key]
+                self.host.text(f"Mission upload from {peer} timed out")
+                continue
+            upload.retries += 1
+            self._request(peer, upload)

@@ -1,0 +1,170 @@
+"""Aerodynamic forces and moments: the book's coefficient matrices, and more.
+
+The book (Motes) writes the coefficients as two linear matrix products:
+    [C_D C_L C_m] = [C_D0 C_L0 C_m0] + [[C_Da C_DiH C_Dde], ...] [alpha iH de]
+    [C_Y C_l C_n] = [[C_Yb C_YdA C_YdR], ...] [beta dA dR] + C_ldi phi  (roll only)
+Beyond the book, for realistic profiles (all zero in book-c172): induced drag
+k C_L^2, a stall (Beard & McLain, *Small Unmanned Aircraft*, 2012, eqs. 4.9-4.10:
+a sigmoid blend to flat-plate lift past the stall angle) and the usual
+non-dimensional rate derivatives (C_Lq, C_mq, C_lp, C_lr, C_np, C_nr).
+Forces come out in body FRD [N], moments about body axes [N m].
+"""
+
+import math
+
+import numpy as np
+
+from sitl.compile.jit import kernel
+from sitl.model.layout import (
+    A_CD0,
+    A_CD_ALPHA,
+    A_CD_ELEVATOR,
+    A_CD_IH,
+    A_CD_INDUCED,
+    A_CHORD,
+    A_CL0,
+    A_CL_ALPHA,
+    A_CL_ELEVATOR,
+    A_CL_IH,
+    A_CL_Q,
+    A_CM0,
+    A_CM_ALPHA,
+    A_CM_ELEVATOR,
+    A_CM_IH,
+    A_CM_Q,
+    A_CN_AILERON,
+    A_CN_BETA,
+    A_CN_P,
+    A_CN_R,
+    A_CN_RUDDER,
+    A_CROLL_AILERON,
+    A_CROLL_BETA,
+    A_CROLL_P,
+    A_CROLL_PHI,
+    A_CROLL_R,
+    A_CROLL_RUDDER,
+    A_CY_AILERON,
+    A_CY_BETA,
+    A_CY_RUDDER,
+    A_INCIDENCE,
+    A_OPT_DAMPING,
+    A_OPT_DIHEDRAL,
+    A_OPT_HIGH_ALPHA,
+    A_SPAN,
+    A_STALL_ALPHA,
+    A_STALL_SHARPNESS,
+    A_WING_AREA,
+)
+
+# Below this airspeed [m/s] the flow angles are undefined; they are taken as zero
+# and the dynamic pressure (rho V^2 / 2, a few mPa here) carries no force.
+MIN_AIRSPEED_FOR_ANGLES_MPS = 0.1
+
+
+@kernel
+def flow_angles(u_air: float, v_air: float, w_air: float) -> tuple[float, float, float]:
+    """(airspeed [m/s], alpha [rad], beta [rad]) of the body-frame air-relative velocity.
+
+    alpha = atan2(W, U) and beta = asin(V / |v|), the book's definitions.
+    """
+    airspeed = math.hypot(math.hypot(u_air, v_air), w_air)  # no overflow before 1e308
+    if airspeed < MIN_AIRSPEED_FOR_ANGLES_MPS:
+        return airspeed, 0.0, 0.0
+    return airspeed, math.atan2(w_air, u_air), math.asin(max(-1.0, min(1.0, v_air / airspeed)))
+
+
+@kernel
+def lift_coefficient(a: np.ndarray, alpha: float, elevator_rad: float, q_hat: float) -> float:
+    """C_L [-]: the book's linear lift, blended into flat-plate lift past the stall."""
+    linear = (
+        a[A_CL0]
+        + a[A_CL_ALPHA] * alpha
+        + a[A_CL_IH] * a[A_INCIDENCE]
+        + a[A_CL_ELEVATOR] * elevator_rad
+    )
+    stall = a[A_STALL_ALPHA]
+    if stall > 0.0:
+        m = a[A_STALL_SHARPNESS]
+        # exponents clipped so that the blend stays finite at any alpha
+        e_minus = math.exp(min(-m * (alpha - stall), 700.0))
+        e_plus = math.exp(min(m * (alpha + stall), 700.0))
+        sigma = (1.0 + e_minus + e_plus) / ((1.0 + e_minus) * (1.0 + e_plus))
+        sin_a = math.sin(alpha)
+        flat_plate = 2.0 * math.copysign(1.0, alpha) * sin_a * sin_a * math.cos(alpha)
+        linear = (1.0 - sigma) * linear + sigma * flat_plate
+    return linear + a[A_OPT_DAMPING] * a[A_CL_Q] * q_hat
+
+
+@kernel
+def forces_moments(
+    a: np.ndarray,
+    rho: float,
+    airspeed: float,
+    alpha: float,
+    beta: float,
+    p: float,
+    q: float,
+    r: float,
+    phi: float,
+    aileron_rad: float,
+    elevator_rad: float,
+    rudder_rad: float,
+) -> tuple[float, float, float, float, float, float]:
+    """Aerodynamic (F_x, F_y, F_z) [N] in body FRD and (L, M, N) [N m] about body axes.
+
+    ``a`` is the packed aircraft (sitl.model.layout A_*); rates in rad/s, angles in rad,
+    deflections in rad with the book's signs (+aileron rolls right, +elevator
+    pitches up, +rudder yaws right).
+    """
+    qbar_s = 0.5 * rho * airspeed * airspeed * a[A_WING_AREA]
+    span, chord = a[A_SPAN], a[A_CHORD]
+    # non-dimensional rates; zero below the airspeed where they are defined
+    two_v = 2.0 * max(airspeed, MIN_AIRSPEED_FOR_ANGLES_MPS)
+    p_hat, q_hat, r_hat = p * span / two_v, q * chord / two_v, r * span / two_v
+    damping = a[A_OPT_DAMPING]
+
+    c_lift = lift_coefficient(a, alpha, elevator_rad, q_hat)
+    c_drag = (
+        a[A_CD0]
+        + a[A_CD_ALPHA] * alpha
+        + a[A_CD_IH] * a[A_INCIDENCE]
+        + a[A_CD_ELEVATOR] * elevator_rad
+        + a[A_CD_INDUCED] * c_lift * c_lift
+    )
+    c_pitch = (
+        a[A_CM0]
+        + a[A_CM_ALPHA] * alpha
+        + a[A_CM_IH] * a[A_INCIDENCE]
+        + a[A_CM_ELEVATOR] * elevator_rad
+        + damping * a[A_CM_Q] * q_hat
+    )
+    c_side = a[A_CY_BETA] * beta + a[A_CY_AILERON] * aileron_rad + a[A_CY_RUDDER] * rudder_rad
+    c_roll = (
+        a[A_CROLL_BETA] * beta
+        + a[A_CROLL_AILERON] * aileron_rad
+        + a[A_CROLL_RUDDER] * rudder_rad
+        + a[A_OPT_DIHEDRAL] * a[A_CROLL_PHI] * phi
+        + damping * (a[A_CROLL_P] * p_hat + a[A_CROLL_R] * r_hat)
+    )
+    c_yaw = (
+        a[A_CN_BETA] * beta
+        + a[A_CN_AILERON] * aileron_rad
+        + a[A_CN_RUDDER] * rudder_rad
+        + damping * (a[A_CN_P] * p_hat + a[A_CN_R] * r_hat)
+    )
+
+    drag, lift = c_drag * qbar_s, c_lift * qbar_s
+    if a[A_OPT_HIGH_ALPHA] != 0.0:
+        sin_a, cos_a = math.sin(alpha), math.cos(alpha)
+        fx = -drag * cos_a + lift * sin_a
+        fz = -drag * sin_a - lift * cos_a
+    else:
+        fx, fz = -drag, -lift
+    return (
+        fx,
+        c_side * qbar_s,
+        fz,
+        c_roll * qbar_s * span,
+        c_pitch * qbar_s * chord,
+        c_yaw * qbar_s * span,
+    )

@@ -1,0 +1,193 @@
+"""The pure derivative function of the aircraft: x' = f(x, u, aircraft, environment).
+
+One call is one pass of the recipe, in this order:
+environment (air, wind) -> aerodynamics -> propulsion -> landing gear -> rigid body
+(with gravity) -> attitude kinematics -> navigator. No clocks, I/O or globals: the
+same inputs always give the same rates, and the integrators in sitl.model.integrators
+advance it.
+"""
+
+import math
+
+import numpy as np
+
+from sitl import frames
+from sitl.compile.jit import kernel
+from sitl.environment import atmosphere
+from sitl.model import aerodynamics, ground, navigator, propulsion, rigid_body
+from sitl.model.layout import (
+    A_AILERON_MAX,
+    A_DAMP_P,
+    A_DAMP_Q,
+    A_DAMP_R,
+    A_ELEVATOR_MAX_DOWN,
+    A_ELEVATOR_MAX_UP,
+    A_IXX,
+    A_IXZ,
+    A_IYY,
+    A_IZZ,
+    A_MASS,
+    A_OPT_DAMPING,
+    A_RUDDER_MAX,
+    E_ATMOSPHERE,
+    E_EARTH,
+    E_WIND_D,
+    E_WIND_E,
+    E_WIND_N,
+    N_STATE,
+    U_AILERON,
+    U_ELEVATOR,
+    U_RUDDER,
+    X_ALT,
+    X_EAST,
+    X_LAT,
+    X_LON,
+    X_NORTH,
+    X_P,
+    X_POWER_SETTING,
+    X_PROP_SPEED,
+    X_Q,
+    X_Q0,
+    X_Q1,
+    X_Q2,
+    X_Q3,
+    X_R,
+    X_U,
+    X_V,
+    X_W,
+)
+
+
+@kernel
+def deflections_rad(u: np.ndarray, a: np.ndarray) -> tuple[float, float, float]:
+    """Surface deflections [rad] (aileron, elevator, rudder) of the normalised controls."""
+    elevator = u[U_ELEVATOR]
+    elevator_max = a[A_ELEVATOR_MAX_UP] if elevator >= 0.0 else a[A_ELEVATOR_MAX_DOWN]
+    return u[U_AILERON] * a[A_AILERON_MAX], elevator * elevator_max, u[U_RUDDER] * a[A_RUDDER_MAX]
+
+
+@kernel
+def loads(
+    x: np.ndarray, u: np.ndarray, a: np.ndarray, e: np.ndarray
+) -> tuple[float, float, float, float, float, float, float, float]:
+    """All external loads but gravity, summed, and the propulsion's state rates.
+
+    Returns (F_x, F_y, F_z) [N] in body FRD, (L, M, N) [N m] about the CG, and
+    (X_PROP_SPEED', X_POWER_SETTING').
+
+    The order is the recipe's: the air (density, wind) -> aerodynamics -> propulsion
+    -> landing gear.
+    """
+    c11, c12, c13, c21, c22, c23, c31, c32, c33 = frames.quaternion_to_dcm(
+        x[X_Q0], x[X_Q1], x[X_Q2], x[X_Q3]
+    )
+    # the air: density at altitude, air-relative velocity in body axes (v - C^T wind)
+    _, _, rho = atmosphere.air(int(e[E_ATMOSPHERE]), x[X_ALT])
+    wn, we, wd = e[E_WIND_N], e[E_WIND_E], e[E_WIND_D]
+    u_air = x[X_U] - (c11 * wn + c21 * we + c31 * wd)
+    v_air = x[X_V] - (c12 * wn + c22 * we + c32 * wd)
+    w_air = x[X_W] - (c13 * wn + c23 * we + c33 * wd)
+    airspeed, alpha, beta = aerodynamics.flow_angles(u_air, v_air, w_air)
+
+    # aerodynamics (the book's roll feedback needs the roll angle)
+    phi = math.atan2(c32, c33)
+    aileron, elevator, rudder = deflections_rad(u, a)
+    fx, fy, fz, roll_m, pitch_m, yaw_m = aerodynamics.forces_moments(
+        a, rho, airspeed, alpha, beta, x[X_P], x[X_Q], x[X_R], phi, aileron, elevator, rudder
+    )
+
+    # propulsion: thrust along body x (the book has no thrust moments)
+    thrust, torque, prop_speed_dot, power_setting_dot = propulsion.propulsion_loads(
+        x, u, a, e, airspeed, rho
+    )
+    fx += thrust
+    roll_m += torque
+
+    # landing gear on the ground
+    gfx, gfy, gfz, gl, gm, gn = ground.gear_loads(x, u, a, e)
+    return (
+        fx + gfx,
+        fy + gfy,
+        fz + gfz,
+        roll_m + gl,
+        pitch_m + gm,
+        yaw_m + gn,
+        prop_speed_dot,
+        power_setting_dot,
+    )
+
+
+@kernel
+def derivatives(x: np.ndarray, u: np.ndarray, a: np.ndarray, e: np.ndarray) -> np.ndarray:
+    """State rates x' (layout sitl.model.layout X_*) of state x under controls u.
+
+    a: packed aircraft (A_*), e: packed environment (E_*). Controls are taken as
+    given: clipping and validation are the caller's (sitl.sim.simulation).
+    """
+    q0, q1, q2, q3 = x[X_Q0], x[X_Q1], x[X_Q2], x[X_Q3]
+    c11, c12, c13, c21, c22, c23, c31, c32, c33 = frames.quaternion_to_dcm(q0, q1, q2, q3)
+    ub, vb, wb = x[X_U], x[X_V], x[X_W]
+    p, q, r = x[X_P], x[X_Q], x[X_R]
+
+    fx, fy, fz, roll_m, pitch_m, yaw_m, prop_speed_dot, power_setting_dot = loads(x, u, a, e)
+
+    # rigid body, with gravity along NED down in body axes
+    g = navigator.gravity_mps2(int(e[E_EARTH]), x[X_LAT], x[X_ALT])
+    u_dot, v_dot, w_dot, p_dot, q_dot, r_dot = rigid_body.accelerations(
+        a[A_MASS],
+        a[A_IXX],
+        a[A_IYY],
+        a[A_IZZ],
+        a[A_IXZ],
+        ub,
+        vb,
+        wb,
+        p,
+        q,
+        r,
+        c31 * g,
+        c32 * g,
+        c33 * g,
+        fx,
+        fy,
+        fz,
+        roll_m,
+        pitch_m,
+        yaw_m,
+    )
+    # the book's rate feedback, subtracted before the rates are integrated
+    damping = a[A_OPT_DAMPING]
+    p_dot -= damping * a[A_DAMP_P] * p
+    q_dot -= damping * a[A_DAMP_Q] * q
+    r_dot -= damping * a[A_DAMP_R] * r
+
+    # kinematics and navigator
+    dq0, dq1, dq2, dq3 = frames.quaternion_rates(q0, q1, q2, q3, p, q, r)
+    vn = c11 * ub + c12 * vb + c13 * wb
+    ve = c21 * ub + c22 * vb + c23 * wb
+    vd = c31 * ub + c32 * vb + c33 * wb
+    lat_dot, lon_dot, alt_dot = navigator.position_rates(
+        int(e[E_EARTH]), x[X_LAT], x[X_ALT], vn, ve, vd
+    )
+
+    xdot = np.empty(N_STATE)
+    xdot[X_U], xdot[X_V], xdot[X_W] = u_dot, v_dot, w_dot
+    xdot[X_P], xdot[X_Q], xdot[X_R] = p_dot, q_dot, r_dot
+    xdot[X_Q0], xdot[X_Q1], xdot[X_Q2], xdot[X_Q3] = dq0, dq1, dq2, dq3
+    xdot[X_NORTH], xdot[X_EAST] = vn, ve
+    xdot[X_LAT], xdot[X_LON], xdot[X_ALT] = lat_dot, lon_dot, alt_dot
+    xdot[X_PROP_SPEED], xdot[X_POWER_SETTING] = prop_speed_dot, power_setting_dot
+    return xdot
+
+
+@kernel
+def specific_force_mps2(
+    x: np.ndarray, u: np.ndarray, a: np.ndarray, e: np.ndarray
+) -> tuple[float, float, float]:
+    """What an accelerometer at the CG measures [m/s^2], body FRD.
+
+    The non-gravitational force over the mass: about (0, 0, -g) at rest on the ground.
+    """
+    fx, fy, fz, _, _, _, _, _ = loads(x, u, a, e)
+    mass = a[A_MASS]
+    return fx / mass, fy / mass, fz / mass
