@@ -39,7 +39,8 @@ from rich.console import Console
 from rich.table import Table
 
 from sitl.autopilot.control.guidance import LocalFrame
-from sitl.autopilot.flight.loop import FlightResult, fly_mission, trimmed_air_start
+from sitl.autopilot.flight.loop import FlightResult, fly_mission
+from sitl.autopilot.flight.start import trimmed_air_start
 from sitl.autopilot.mission.executor import MissionItem
 from sitl.autopilot.mission.files import load_mission
 from sitl.autopilot.params import params_for

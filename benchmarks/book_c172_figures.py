@@ -88,7 +88,8 @@ def fly_level(profile: str, speed_cmd_mps: float, progress: Progress) -> np.ndar
     Rows: time [s], altitude above home [m], TAS [m/s] (truth, 1 Hz).
     """
     from sitl.autopilot.control.guidance import LocalFrame
-    from sitl.autopilot.flight.loop import C_ALT, C_T, C_TAS, fly_mission
+    from sitl.autopilot.flight.log import C_ALT, C_T, C_TAS
+    from sitl.autopilot.flight.loop import fly_mission
     from sitl.autopilot.mission.executor import Command, MissionItem
 
     aircraft = load_aircraft(profile)

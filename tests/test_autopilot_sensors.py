@@ -15,7 +15,7 @@ import pytest
 
 from sitl.autopilot.autopilot import Mode
 from sitl.autopilot.control.guidance import LocalFrame
-from sitl.autopilot.flight.loop import (
+from sitl.autopilot.flight.log import (
     C_ALPHA,
     C_ALT,
     C_ALT_CMD,
@@ -30,10 +30,9 @@ from sitl.autopilot.flight.loop import (
     C_TAS,
     C_TAS_CMD,
     C_XTRACK_TRUE,
-    FlightResult,
-    fly_mission,
-    summarize,
 )
+from sitl.autopilot.flight.loop import FlightResult, fly_mission
+from sitl.autopilot.flight.summary import summarize
 from sitl.autopilot.mission.executor import Command, MissionItem
 from sitl.autopilot.params import params_for
 from sitl.constants import STANDARD_GRAVITY_MPS2

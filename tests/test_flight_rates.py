@@ -14,7 +14,8 @@ import numpy as np
 import pytest
 
 from sitl.autopilot.control.guidance import LocalFrame
-from sitl.autopilot.flight.loop import C_AILERON, C_T, FlightLoop, steps_per_update
+from sitl.autopilot.flight.log import C_AILERON, C_T
+from sitl.autopilot.flight.loop import FlightLoop, steps_per_update
 from sitl.autopilot.mission.executor import MissionItem
 from sitl.autopilot.param_table import ParamTable
 from sitl.autopilot.params import C172_PARAMS

@@ -41,7 +41,7 @@ from bridge.run.summary import (
     expected_items,
 )
 from sitl.autopilot.control.guidance import LocalFrame
-from sitl.autopilot.flight.loop import C_EAST, C_NORTH, LOG_COLUMNS
+from sitl.autopilot.flight.log import C_EAST, C_NORTH, LOG_COLUMNS
 from sitl.autopilot.mission.executor import Command, MissionItem
 from sitl.autopilot.mission.files import MissionFile, save_mission
 from sitl.model.state import Controls

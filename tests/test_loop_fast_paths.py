@@ -24,7 +24,7 @@ from sitl.autopilot.control import laws as control
 from sitl.autopilot.control.laws import AttitudeState, TecsState
 from sitl.autopilot.estimator import estimator
 from sitl.autopilot.estimator.estimator import Estimate
-from sitl.autopilot.flight.loop import _truth_angles
+from sitl.autopilot.flight.log import _truth_angles
 from sitl.autopilot.params import C172_PARAMS
 from sitl.environment import atmosphere
 from sitl.model.state import Controls

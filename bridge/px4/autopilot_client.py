@@ -65,13 +65,9 @@ from bridge.px4.hil_decode import (
 from sitl.autopilot.autopilot import Autopilot, Mode
 from sitl.autopilot.control.guidance import LocalFrame
 from sitl.autopilot.estimator.estimator import Estimate, Estimator
-from sitl.autopilot.flight.loop import (
-    DEFAULT_SETTLE_S,
-    LOG_COLUMNS,
-    FlightSummary,
-    log_row,
-    summarize,
-)
+from sitl.autopilot.flight.log import LOG_COLUMNS, log_row
+from sitl.autopilot.flight.loop import DEFAULT_SETTLE_S
+from sitl.autopilot.flight.summary import FlightSummary, summarize
 from sitl.autopilot.mission.executor import MissionItem
 from sitl.autopilot.params import AutopilotParams, params_for
 from sitl.model.state import Controls

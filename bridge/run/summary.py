@@ -38,7 +38,9 @@ from typing import Any
 import numpy as np
 
 from sitl.autopilot.autopilot import Mode
-from sitl.autopilot.flight.loop import C_EAST, C_NORTH, FlightLoop, FlightSummary
+from sitl.autopilot.flight.log import C_EAST, C_NORTH
+from sitl.autopilot.flight.loop import FlightLoop
+from sitl.autopilot.flight.summary import FlightSummary
 from sitl.autopilot.mission.executor import (
     LOITER_ON_CIRCLE_TOLERANCE_M,
     NAV_COMMANDS,

@@ -52,7 +52,8 @@ class Part:
 
 def _air_start_mission(directory: Path, use_truth: bool, **world: object) -> None:
     """The book scenario's first legs from a trimmed air start (as benchmarks/bench_mission.py)."""
-    from sitl.autopilot.flight.loop import fly_mission, trimmed_air_start
+    from sitl.autopilot.flight.loop import fly_mission
+    from sitl.autopilot.flight.start import trimmed_air_start
     from sitl.autopilot.mission.files import load_mission
     from sitl.autopilot.params import params_for
     from sitl.profile.aircraft import load_aircraft

@@ -18,9 +18,10 @@ a mean over the interval; slower sensors give a reading when one is due.
 Until the estimator has a GPS home and has settled (``settle_s``) the start
 controls are held (an air start, trimmed). Every ``record_every`` physics steps one
 row of truth, estimate, demands and controls goes into ``FlightResult.log``
-(columns C_* below, built by ``log_row``); the summary (``FlightSummary``) is
-measured from that log. The same seed gives the same flight, bit for bit: nothing
-here reads a clock except the wall time it reports.
+(the C_* columns of ``sitl.autopilot.flight.log``); the summary (``FlightSummary``,
+``sitl.autopilot.flight.summary``) is measured from that log. The same seed gives
+the same flight, bit for bit: nothing here reads a clock except the wall time it
+reports.
 """
 
 import math
@@ -28,113 +29,25 @@ import time
 from array import array
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
-from typing import Any, Protocol
 
 import numpy as np
 
-from sitl import frames
-from sitl.autopilot.autopilot import Autopilot, AutopilotEvent, AutopilotStatus, Mode
+from sitl.autopilot.autopilot import Autopilot, AutopilotEvent, Mode
 from sitl.autopilot.control.guidance import LocalFrame
 from sitl.autopilot.estimator.estimator import Estimate, Estimator, EstimatorConfig
-from sitl.autopilot.mission.executor import MissionItem, NavKind, NavTarget
+from sitl.autopilot.flight.log import C_T, LOG_COLUMNS, log_row
+from sitl.autopilot.flight.start import default_home, default_start_controls
+from sitl.autopilot.flight.summary import FlightSummary, summarize
+from sitl.autopilot.mission.executor import MissionItem
 from sitl.autopilot.params import AutopilotParams, params_for
-from sitl.compile.jit import kernel
-from sitl.environment.conditions import Environment
 from sitl.model.outputs import O_ALPHA
 from sitl.model.state import Controls
 from sitl.model.truth import Truth
-from sitl.profile.aircraft import AircraftProfile
 from sitl.sim.simulation import CrashError, NonFiniteStateError
-from sitl.sim.trim import trim
 from sitl.sim.world import Event, World, WorldConfig
 
-# Capture of a straight leg (as tests/test_autopilot_circuit.py): within this
-# cross-track [m] and under this L1 angle [rad], i.e. on the track and along it.
-CAPTURE_CROSS_TRACK_M = 5.0
-CAPTURE_NU_RAD = math.radians(3.0)
 # Held start controls until the estimator has a home and this long [s] of data.
 DEFAULT_SETTLE_S = 1.0
-# A start this close [m] above the ground and this slow [m/s] is at rest on the field.
-ON_FIELD_HEIGHT_M = 3.0
-AT_REST_SPEED_MPS = 1.0
-# The altitude/airspeed figures skip this long [s] after the autopilot starts.
-DEFAULT_HOLD_FROM_S = 1.0
-
-# Columns of FlightResult.log. Altitudes above home [m], speeds [m/s], angles [rad],
-# north/east of home [m] in the autopilot's frame; cross-track + right of the leg.
-(
-    C_T,  # simulated time [s]
-    C_ACTIVE,  # 1 once the autopilot flies (0 while the start controls are held)
-    C_MODE,  # autopilot Mode number
-    C_SEQ,  # mission item of the target, -1 none
-    C_LEG,  # 1 when the target is a straight leg
-    C_XTRACK,  # the autopilot's cross-track (on its estimate) [m]; circle: r - R
-    C_XTRACK_TRUE,  # the truth's cross-track of the same leg/circle [m]
-    C_NU,  # L1 angle [rad]
-    C_CIRCLE,  # 1 on a loiter circle (phase "circle")
-    C_ALT,  # truth altitude above home
-    C_ALT_EST,
-    C_ALT_CMD,
-    C_TAS,  # truth true airspeed
-    C_TAS_EST,
-    C_TAS_CMD,
-    C_ALPHA,  # truth angle of attack
-    C_NORTH,  # truth
-    C_EAST,
-    C_NORTH_EST,
-    C_EAST_EST,
-    C_ROLL,  # truth roll, pitch, heading
-    C_PITCH,
-    C_HEADING,
-    C_ATT_ERR,  # estimate vs truth: rotation angle [rad]
-    C_HEADING_ERR,  # [rad]
-    C_POS_ERR,  # 3D [m]
-    C_BANK_CMD,
-    C_PITCH_CMD,
-    C_AILERON,
-    C_ELEVATOR,
-    C_RUDDER,
-    C_THROTTLE,
-    C_GPS_OK,
-) = range(33)
-LOG_COLUMNS = 33
-
-
-@dataclass(frozen=True)
-class LegFigures:
-    """One straight leg after capture: true and estimated cross-track [m], length [s]."""
-
-    seq: int
-    captured_at_s: float
-    tracked_s: float
-    rms_m: float
-    max_m: float
-    rms_estimated_m: float
-
-
-@dataclass(frozen=True)
-class FlightSummary:
-    """The figures of a flight (SI); NaN where there was nothing to measure."""
-
-    reached: tuple[int, ...]  # mission items reached, in order
-    reached_distance_m: tuple[float, ...]  # their distances at the reach event
-    missed: tuple[int, ...]  # "passed" items and warnings (seq -1 without one)
-    legs: tuple[LegFigures, ...]  # LEG targets captured, in order
-    uncaptured_legs: tuple[int, ...]
-    cross_track_rms_m: float  # all legs after capture together (truth)
-    cross_track_max_m: float
-    alt_error_max_m: float  # |truth - command| with a target, after hold_from_s
-    alt_error_rms_m: float
-    airspeed_error_max_mps: float
-    airspeed_error_rms_mps: float
-    alpha_max_rad: float
-    attitude_error_rms_rad: float  # estimate vs truth while the autopilot flies
-    attitude_error_max_rad: float
-    heading_error_rms_rad: float
-    position_error_rms_m: float
-    position_error_max_m: float
-    modes: tuple[str, ...]  # the mode-change messages
-    crashed: bool
 
 
 @dataclass
@@ -156,175 +69,6 @@ class FlightResult:
         """The log rows with t0 <= time < t1."""
         t = self.log[:, C_T]
         return self.log[(t >= t0) & (t < t1)]
-
-
-def _rms(x: np.ndarray) -> float:
-    return float(np.sqrt(np.mean(np.square(x)))) if len(x) else math.nan
-
-
-def _max_abs(x: np.ndarray) -> float:
-    return float(np.max(np.abs(x))) if len(x) else math.nan
-
-
-def legs_after_capture(log: np.ndarray) -> dict[int, np.ndarray]:
-    """Per straight-leg item: its AUTO rows from capture to the waypoint.
-
-    Capture: CAPTURE_* on the autopilot's own cross-track and L1 angle; a leg never
-    captured is absent.
-    """
-    legs = {}
-    auto = log[(log[:, C_MODE] == Mode.AUTO) & (log[:, C_LEG] == 1.0)]
-    for seq in sorted({int(s) for s in auto[:, C_SEQ] if s >= 0}):
-        leg = auto[auto[:, C_SEQ] == seq]
-        captured = (np.abs(leg[:, C_XTRACK]) < CAPTURE_CROSS_TRACK_M) & (
-            np.abs(leg[:, C_NU]) < CAPTURE_NU_RAD
-        )
-        if captured.any():
-            legs[seq] = leg[int(np.argmax(captured)) :]
-    return legs
-
-
-def summarize(
-    log: np.ndarray,
-    events: Sequence[AutopilotEvent],
-    crashed: bool = False,
-    hold_from_s: float = DEFAULT_HOLD_FROM_S,
-    t_range: tuple[float, float] = (-math.inf, math.inf),
-) -> FlightSummary:
-    """The figures of a log (FlightSummary).
-
-    The leg, altitude and airspeed figures within ``t_range`` [s] only; the
-    estimator's over the whole active flight.
-    """
-    t0, t1 = t_range
-    window = log[(log[:, C_T] >= t0) & (log[:, C_T] < t1)]
-    legs = legs_after_capture(window)
-    all_leg_seqs = sorted(
-        {int(s) for s in window[(window[:, C_LEG] == 1.0) & (window[:, C_SEQ] >= 0), C_SEQ]}
-    )
-    figures = tuple(
-        LegFigures(
-            seq=seq,
-            captured_at_s=float(rows[0, C_T]),
-            tracked_s=float(rows[-1, C_T] - rows[0, C_T]),
-            rms_m=_rms(rows[:, C_XTRACK_TRUE]),
-            max_m=_max_abs(rows[:, C_XTRACK_TRUE]),
-            rms_estimated_m=_rms(rows[:, C_XTRACK]),
-        )
-        for seq, rows in legs.items()
-    )
-    tracked = np.concatenate([rows[:, C_XTRACK_TRUE] for rows in legs.values()] or [[]])
-    active = log[log[:, C_ACTIVE] == 1.0]
-    start = active[0, C_T] if len(active) else math.inf
-    held = window[(window[:, C_ACTIVE] == 1.0) & (window[:, C_T] >= start + hold_from_s)]
-    held = held[held[:, C_SEQ] != -2]  # (every row with a target; stick modes carry -2)
-    alt_err = held[:, C_ALT] - held[:, C_ALT_CMD]
-    speed_err = held[:, C_TAS] - held[:, C_TAS_CMD]
-    reached = [e for e in events if e.kind == "reached"]
-    return FlightSummary(
-        reached=tuple(int(e.seq) for e in reached if e.seq is not None),
-        reached_distance_m=tuple(float(e.numbers.get("distance_m", math.nan)) for e in reached),
-        missed=tuple(
-            -1 if e.seq is None else int(e.seq) for e in events if e.kind in ("passed", "warning")
-        ),
-        legs=figures,
-        uncaptured_legs=tuple(s for s in all_leg_seqs if s not in legs),
-        cross_track_rms_m=_rms(tracked),
-        cross_track_max_m=_max_abs(tracked),
-        alt_error_max_m=_max_abs(alt_err),
-        alt_error_rms_m=_rms(alt_err),
-        airspeed_error_max_mps=_max_abs(speed_err),
-        airspeed_error_rms_mps=_rms(speed_err),
-        alpha_max_rad=float(np.max(log[:, C_ALPHA])) if len(log) else math.nan,
-        attitude_error_rms_rad=_rms(active[:, C_ATT_ERR]),
-        attitude_error_max_rad=_max_abs(active[:, C_ATT_ERR]),
-        heading_error_rms_rad=_rms(active[:, C_HEADING_ERR]),
-        position_error_rms_m=_rms(active[:, C_POS_ERR]),
-        position_error_max_m=_max_abs(active[:, C_POS_ERR]),
-        modes=tuple(e.message for e in events if e.kind == "mode"),
-        crashed=crashed,
-    )
-
-
-def default_home(config: WorldConfig) -> LocalFrame:
-    """The start's latitude and longitude, at the ground's altitude (0 m without ground)."""
-    ground = config.environment.ground_alt_m
-    return LocalFrame(
-        math.degrees(config.start.lat_rad),
-        math.degrees(config.start.lon_rad),
-        ground if ground is not None else 0.0,
-    )
-
-
-def _cross_track(
-    kind: NavKind | None, target: NavTarget, north: float, east: float
-) -> tuple[float, float]:
-    """The truth's cross-track [m] of a LEG (+ right) or LOITER (r - R), and is-a-leg."""
-    if kind is NavKind.LEG and target.start_ne_m is not None:
-        sn, se = target.start_ne_m
-        tn, te = target.target_ne_m
-        dn, de = tn - sn, te - se
-        length = math.hypot(dn, de)
-        if length > 0.0:
-            return (dn * (east - se) - de * (north - sn)) / length, 1.0
-        return math.hypot(north - tn, east - te), 1.0
-    if kind is NavKind.LOITER:
-        cn, ce = target.target_ne_m
-        return math.hypot(north - cn, east - ce) - target.radius_m, 0.0
-    return math.nan, 0.0
-
-
-def trimmed_air_start(
-    items: Sequence[MissionItem],
-    home: LocalFrame,
-    aircraft: AircraftProfile,
-    params: AutopilotParams,
-    seed: int = 0,
-    **world: Any,
-) -> tuple[WorldConfig, Controls]:
-    """(world, trim controls) of an air start at the first item's altitude above home.
-
-    The aircraft trimmed at its cruise airspeed in ISA air over ``home``, heading to
-    the first item; the ground flat at the home's elevation; ``world``: more
-    WorldConfig fields.
-    """
-    first = items[0]
-    north, east = home.to_ne(first.lat_deg, first.lon_deg)
-    cruise = trim(
-        aircraft,
-        Environment(),
-        alt_m=home.alt_msl_m + first.alt_m,
-        airspeed_mps=params.cruise_airspeed_mps,
-        lat_deg=home.lat_deg,
-        lon_deg=home.lon_deg,
-        heading_deg=math.degrees(math.atan2(east, north)) % 360.0,
-    )
-    config = WorldConfig(
-        aircraft=aircraft,
-        environment=Environment(ground_alt_m=home.alt_msl_m),
-        start=cruise.state,
-        seed=seed,
-        **world,
-    )
-    return config, cruise.controls
-
-
-def default_start_controls(config: WorldConfig, params: AutopilotParams) -> Controls:
-    """What to hold before the autopilot flies: brakes on at rest on the field, else trim.
-
-    At rest: the start within ON_FIELD_HEIGHT_M of the ground, slower than
-    AT_REST_SPEED_MPS.
-    """
-    ground = config.environment.ground_alt_m
-    start = config.start
-    speed = math.sqrt(start.u_mps**2 + start.v_mps**2 + start.w_mps**2)
-    if (
-        ground is not None
-        and start.alt_m - ground < ON_FIELD_HEIGHT_M
-        and speed < AT_REST_SPEED_MPS
-    ):
-        return Controls(brake=1.0)
-    return Controls(elevator=params.trim_elevator, throttle=params.trim_throttle)
 
 
 def steps_per_update(params: AutopilotParams, dt_s: float) -> int:
@@ -616,118 +360,3 @@ def fly_mission(
         if not loop.step_update(min(n_steps, next_progress) - loop.steps):
             break
     return loop.result(wall_s=time.perf_counter() - start_wall)
-
-
-@kernel
-def _truth_angles(
-    q0: float, q1: float, q2: float, q3: float, heading_est_rad: float
-) -> tuple[float, float, float, float]:
-    """(roll, pitch, heading, heading error) [rad] of a body -> NED quaternion.
-
-    ``frames.quaternion_to_euler`` and ``frames.wrap_pi(heading_est_rad - heading)``
-    in one call (the log row's; the same compiled arithmetic, the same bits).
-    """
-    roll, pitch, heading = frames.quaternion_to_euler(q0, q1, q2, q3)
-    return roll, pitch, heading, frames.wrap_pi(heading_est_rad - heading)
-
-
-class TruthLike(Protocol):
-    """What a log row reads of the truth (sitl.model.truth.Truth, bridge's HilState)."""
-
-    @property
-    def lat_deg(self) -> float: ...
-    @property
-    def lon_deg(self) -> float: ...
-    @property
-    def alt_msl_m(self) -> float: ...
-    @property
-    def quaternion(self) -> tuple[float, float, float, float]: ...
-    @property
-    def true_airspeed_mps(self) -> float: ...
-
-
-def log_row(
-    time_s: float,
-    active: bool,
-    status: AutopilotStatus | None,
-    controls: Controls,
-    home: LocalFrame | None,
-    truth: TruthLike | None,
-    estimate: Estimate | None,
-    alpha_rad: float = math.nan,
-) -> list[float]:
-    """One log row (C_* columns): NaN for what is not known (no truth, estimate, home).
-
-    ``status``: the autopilot's last (None while the start controls are held);
-    ``alpha_rad``: the truth's angle of attack (NaN: not known).
-    """
-    nan = math.nan
-    north = east = north_est = east_est = alt = alt_est = tas = tas_est = nan
-    roll = pitch = heading = attitude_err = heading_err = pos_err = gps_ok = nan
-    if home is not None:
-        if truth is not None:
-            qt = truth.quaternion
-            north, east = home.to_ne(truth.lat_deg, truth.lon_deg)
-            # (the Euler angles and the estimate's heading error: one kernel call)
-            roll, pitch, heading, heading_off = _truth_angles(
-                qt[0], qt[1], qt[2], qt[3], 0.0 if estimate is None else estimate.heading_rad
-            )
-            alt, tas = truth.alt_msl_m - home.alt_msl_m, truth.true_airspeed_mps
-        if estimate is not None:
-            north_est, east_est = home.to_ne(estimate.lat_deg, estimate.lon_deg)
-            alt_est, tas_est = estimate.alt_msl_m - home.alt_msl_m, estimate.airspeed_mps
-            gps_ok = float(estimate.gps_ok)
-            if truth is not None:
-                qe = estimate.quaternion
-                dot = abs(qe[0] * qt[0] + qe[1] * qt[1] + qe[2] * qt[2] + qe[3] * qt[3])
-                attitude_err = 2.0 * math.acos(min(1.0, dot))
-                heading_err = heading_off  # (wrap_pi(estimate.heading_rad - heading))
-                pos_err = math.dist((north_est, east_est, alt_est), (north, east, alt))
-    mode = seq = leg = xtrack = xtrack_true = nu = circle = nan
-    alt_cmd = tas_cmd = bank_cmd = pitch_cmd = nan
-    if status is not None:
-        mode = float(int(status.mode))
-        target = status.target
-        seq = -2.0 if target is None else (-1.0 if target.seq is None else float(target.seq))
-        alt_cmd, tas_cmd = status.alt_cmd_rel_m, status.airspeed_cmd_mps
-        bank_cmd, pitch_cmd = status.bank_cmd_rad, status.pitch_cmd_rad
-        if status.guidance is not None and target is not None:
-            g = status.guidance
-            xtrack, nu, circle = g.cross_track_m, g.nu_rad, float(g.phase == "circle")
-            if truth is not None:
-                xtrack_true, leg = _cross_track(target.kind, target, north, east)
-    return [
-        time_s,
-        float(active),
-        mode,
-        seq,
-        leg,
-        xtrack,
-        xtrack_true,
-        nu,
-        circle,
-        alt,
-        alt_est,
-        alt_cmd,
-        tas,
-        tas_est,
-        tas_cmd,
-        alpha_rad,
-        north,
-        east,
-        north_est,
-        east_est,
-        roll,
-        pitch,
-        heading,
-        attitude_err,
-        heading_err,
-        pos_err,
-        bank_cmd,
-        pitch_cmd,
-        controls.aileron,
-        controls.elevator,
-        controls.rudder,
-        controls.throttle,
-        gps_ok,
-    ]
