@@ -15,7 +15,9 @@ from pathlib import Path
 
 from sitl.autopilot.control.guidance import LocalFrame
 from sitl.autopilot.mission.executor import Command, MissionItem
-from sitl.autopilot.mission.files import MissionFile, write_plan, write_waypoints
+from sitl.autopilot.mission.mission_file import MissionFile
+from sitl.autopilot.mission.plan import write_plan
+from sitl.autopilot.mission.wpl import write_waypoints
 
 DEG_DIGITS = 7  # 1e-7 deg: about 1.1 cm of latitude
 

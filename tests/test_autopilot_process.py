@@ -81,7 +81,8 @@ from bridge.px4.run import HOME_ELEVATION_M, HOME_LAT_DEG, HOME_LON_DEG, FlyRequ
 from sitl.autopilot.control.guidance import LocalFrame
 from sitl.autopilot.flight.log import C_ALT, C_EAST, C_NORTH, C_T
 from sitl.autopilot.flight.loop import FlightResult, fly_mission
-from sitl.autopilot.mission.files import MissionFile, load_mission, save_mission
+from sitl.autopilot.mission.files import load_mission, save_mission
+from sitl.autopilot.mission.mission_file import MissionFile
 from sitl.autopilot.params import params_for
 from sitl.profile.actuators import controls_from_channels
 from sitl.profile.aircraft import load_aircraft

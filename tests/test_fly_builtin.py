@@ -43,7 +43,8 @@ from bridge.run.summary import (
 from sitl.autopilot.control.guidance import LocalFrame
 from sitl.autopilot.flight.log import C_EAST, C_NORTH, LOG_COLUMNS
 from sitl.autopilot.mission.executor import Command, MissionItem
-from sitl.autopilot.mission.files import MissionFile, save_mission
+from sitl.autopilot.mission.files import save_mission
+from sitl.autopilot.mission.mission_file import MissionFile
 from sitl.model.state import Controls
 from sitl.profile.aircraft import load_aircraft
 

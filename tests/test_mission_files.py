@@ -19,20 +19,13 @@ from pymavlink import mavutil, mavwp
 
 from sitl.autopilot.control.guidance import LocalFrame
 from sitl.autopilot.mission.executor import Command, MissionItem
-from sitl.autopilot.mission.files import (
-    MissionFile,
-    MissionFileError,
-    format_plan,
+from sitl.autopilot.mission.files import load_mission, save_mission, takeoff_course_rad
+from sitl.autopilot.mission.mission_file import MissionFile, MissionFileError
+from sitl.autopilot.mission.plan import format_plan, parse_plan, plan_json, read_plan, write_plan
+from sitl.autopilot.mission.wpl import (
     format_waypoints,
-    load_mission,
-    parse_plan,
     parse_waypoints,
-    plan_json,
-    read_plan,
     read_waypoints,
-    save_mission,
-    takeoff_course_rad,
-    write_plan,
     write_waypoints,
 )
 

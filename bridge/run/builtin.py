@@ -408,7 +408,8 @@ def _settings(request: BuiltinRequest) -> dict[str, Any]:
 
 def load_plan(path: str) -> MissionPlan:
     """A mission file (.plan or QGC WPL 110) as a MissionPlan; MissionFileError names it."""
-    from sitl.autopilot.mission.files import MissionFileError, load_mission
+    from sitl.autopilot.mission.files import load_mission
+    from sitl.autopilot.mission.mission_file import MissionFileError
 
     if not Path(path).is_file():
         raise MissionFileError(path, None, "no such file")

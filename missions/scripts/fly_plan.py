@@ -35,12 +35,8 @@ from mavsdk.autopilot import Autopilot
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))  # run from a checkout
 from sitl.autopilot.mission.executor import Command
-from sitl.autopilot.mission.files import (
-    POSITION_COMMANDS,
-    MissionFile,
-    MissionFileError,
-    load_mission,
-)
+from sitl.autopilot.mission.files import load_mission
+from sitl.autopilot.mission.mission_file import POSITION_COMMANDS, MissionFile, MissionFileError
 
 DEFAULT_CONNECT = "udpin://0.0.0.0:14540"
 DEFAULT_TIMEOUT_S = 1800.0  # wall-clock seconds for the whole flight
