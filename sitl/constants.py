@@ -38,6 +38,8 @@ ISA_SEA_LEVEL_TEMPERATURE_K = 288.15
 ISA_SEA_LEVEL_DENSITY_KGPM3 = 1.225
 ISA_GAS_CONSTANT_JPKGK = 8314.32 / 28.9644  # R* / M0 (US76 table 2 and eq. 1)
 ISA_EARTH_RADIUS_M = 6_356_766.0  # r0, for geopotential altitude (US76 eq. 18)
+# Temperature gradient of the troposphere, 0 to 11 km' [K/m'] (US76 table 4).
+ISA_TROPOSPHERE_LAPSE_KPM = -0.0065
 AIR_HEAT_CAPACITY_RATIO = 1.4  # gamma of dry air (US76 eq. 50)
 
 DEG = math.pi / 180.0  # one degree in radians

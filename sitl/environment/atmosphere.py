@@ -15,6 +15,7 @@ from sitl.constants import (
     ISA_SEA_LEVEL_DENSITY_KGPM3,
     ISA_SEA_LEVEL_PRESSURE_PA,
     ISA_SEA_LEVEL_TEMPERATURE_K,
+    ISA_TROPOSPHERE_LAPSE_KPM,
     STANDARD_GRAVITY_MPS2,
 )
 
@@ -25,7 +26,7 @@ ATMOSPHERE_MODELS = {"isa": ATMOSPHERE_ISA, "sea-level": ATMOSPHERE_SEA_LEVEL}
 # US76 table 4: layer base geopotential altitude [m'] and temperature gradient [K/m'].
 # (Tuples, not arrays: numba embeds them as constants and can cache the code.)
 _LAYER_BASE_M = (0.0, 11_000.0, 20_000.0, 32_000.0, 47_000.0, 51_000.0, 71_000.0)
-_LAYER_LAPSE_KPM = (-0.0065, 0.0, 0.001, 0.0028, 0.0, -0.0028, -0.002)
+_LAYER_LAPSE_KPM = (ISA_TROPOSPHERE_LAPSE_KPM, 0.0, 0.001, 0.0028, 0.0, -0.0028, -0.002)
 _N_LAYERS = len(_LAYER_BASE_M)
 _TOP_GEOPOTENTIAL_M = 84_852.0  # 86 km geometric: the end of the seven layers
 
