@@ -1,6 +1,9 @@
 """Frame conversions between body FRD and local NED, written once.
 
 A unit quaternion q = (q0, q1, q2, q3) = (w, x, y, z) rotates body vectors into NED.
+Its direction cosine matrix C (``quaternion_to_dcm``, ``dcm_body_to_ned``) is kept
+row-major as the 9-tuple (c11, c12, c13, c21, ..., c33); ``body_to_ned`` applies C
+to a vector and ``ned_to_body`` its transpose C^T.
 Euler angles follow the book: roll phi (right wing down +), pitch theta (nose up +),
 yaw psi (true heading, clockwise from north), applied in the order psi, theta, phi.
 """
@@ -12,11 +15,12 @@ from sitl.compile.jit import kernel
 # Gain of the norm correction [1/s]: slow against the body rates, fast against drift.
 QUATERNION_NORM_GAIN_PER_S = 1.0
 
+# The row-major body -> NED direction cosine matrix (c11, c12, c13, c21, ..., c33).
+Dcm = tuple[float, float, float, float, float, float, float, float, float]
+
 
 @kernel
-def dcm_body_to_ned(
-    phi: float, theta: float, psi: float
-) -> tuple[float, float, float, float, float, float, float, float, float]:
+def dcm_body_to_ned(phi: float, theta: float, psi: float) -> Dcm:
     """The book's direction cosine matrix, body -> NED, row-major (c11, c12, ..., c33)."""
     sphi, cphi = math.sin(phi), math.cos(phi)
     sth, cth = math.sin(theta), math.cos(theta)
@@ -35,9 +39,7 @@ def dcm_body_to_ned(
 
 
 @kernel
-def quaternion_to_dcm(
-    q0: float, q1: float, q2: float, q3: float
-) -> tuple[float, float, float, float, float, float, float, float, float]:
+def quaternion_to_dcm(q0: float, q1: float, q2: float, q3: float) -> Dcm:
     """Body -> NED rotation matrix of a unit quaternion, row-major (c11, c12, ..., c33)."""
     return (
         q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3,
@@ -49,6 +51,26 @@ def quaternion_to_dcm(
         2.0 * (q1 * q3 - q0 * q2),
         2.0 * (q2 * q3 + q0 * q1),
         q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3,
+    )
+
+
+@kernel
+def body_to_ned(c: Dcm, x: float, y: float, z: float) -> tuple[float, float, float]:
+    """The body FRD vector (x, y, z) in NED: C v, C the row-major body -> NED matrix ``c``."""
+    return (
+        c[0] * x + c[1] * y + c[2] * z,
+        c[3] * x + c[4] * y + c[5] * z,
+        c[6] * x + c[7] * y + c[8] * z,
+    )
+
+
+@kernel
+def ned_to_body(c: Dcm, north: float, east: float, down: float) -> tuple[float, float, float]:
+    """The NED vector (north, east, down) in body FRD: C^T v, C as in ``body_to_ned``."""
+    return (
+        c[0] * north + c[3] * east + c[6] * down,
+        c[1] * north + c[4] * east + c[7] * down,
+        c[2] * north + c[5] * east + c[8] * down,
     )
 
 

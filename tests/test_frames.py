@@ -203,6 +203,34 @@ def test_quaternion_integrates_through_the_vertical_in_a_loop() -> None:
     np.testing.assert_allclose(q, expected, rtol=0.0, atol=1e-10)
 
 
+# --- Rotating vectors -----------------------------------------------------------------
+
+
+def test_body_to_ned_is_the_dcm_times_the_vector_and_ned_to_body_its_transpose() -> None:
+    rng = np.random.default_rng(4)
+    for _ in range(N_SAMPLES):
+        q = rng.normal(size=4)
+        q /= np.linalg.norm(q)
+        c = frames.quaternion_to_dcm(*(float(v) for v in q))
+        v = rng.normal(scale=30.0, size=3)
+        x, y, z = (float(k) for k in v)
+        ned = np.array(frames.body_to_ned(c, x, y, z))
+        np.testing.assert_allclose(ned, _dcm_quaternion(q) @ v, rtol=0.0, atol=1e-12)
+        np.testing.assert_allclose(
+            frames.ned_to_body(c, x, y, z), _dcm_quaternion(q).T @ v, rtol=0.0, atol=1e-12
+        )
+        back = frames.ned_to_body(c, *(float(k) for k in ned))
+        np.testing.assert_allclose(back, v, rtol=0.0, atol=1e-12)
+
+
+def test_body_to_ned_sums_each_row_left_to_right() -> None:
+    """(c11 x + c12 y) + c13 z: the grouping every caller's bits depend on."""
+    c = frames.dcm_body_to_ned(0.3, -0.2, 1.1)
+    x, y, z = 0.1, 1e16, -1e16
+    assert frames.body_to_ned(c, x, y, z)[0] == (c[0] * x + c[1] * y) + c[2] * z
+    assert frames.ned_to_body(c, x, y, z)[0] == (c[0] * x + c[3] * y) + c[6] * z
+
+
 # --- Euler-angle kinematics -----------------------------------------------------------
 
 

@@ -19,7 +19,6 @@ from collections import deque
 import numpy as np
 import pytest
 
-from sitl import frames
 from sitl.model.truth import Truth
 from sitl.sensors import (
     SENSOR_NAMES,
@@ -37,7 +36,6 @@ from sitl.sensors import (
     SensorSuiteConfig,
 )
 from sitl.sensors.gps import GpsReading
-from sitl.sensors.magnetometer import ned_to_body
 from sitl.sensors.noise import (
     NO_FAULTS,
     DelayLine,
@@ -176,20 +174,6 @@ def test_reading_factory_refuses_classes_it_cannot_build():
 
     with pytest.raises(TypeError, match="slotted"):
         reading_factory(Unslotted)
-
-
-def test_the_compiled_rotation_is_the_python_one_to_the_bit():
-    rng = np.random.default_rng(2)
-    for _ in range(2000):
-        q = rng.normal(size=4)
-        q0, q1, q2, q3 = (q / np.linalg.norm(q)).tolist()
-        n, e, d = rng.normal(scale=0.3, size=3).tolist()
-        c11, c12, c13, c21, c22, c23, c31, c32, c33 = frames.quaternion_to_dcm(q0, q1, q2, q3)
-        assert ned_to_body(q0, q1, q2, q3, n, e, d) == (
-            c11 * n + c21 * e + c31 * d,
-            c12 * n + c22 * e + c32 * d,
-            c13 * n + c23 * e + c33 * d,
-        )
 
 
 @pytest.mark.parametrize("name", ["accel", "gyro", "mag", "baro", "airspeed", "gps"])

@@ -78,19 +78,16 @@ def loads(
     The order is the recipe's: the air (density, wind) -> aerodynamics -> propulsion
     -> landing gear.
     """
-    c11, c12, c13, c21, c22, c23, c31, c32, c33 = frames.quaternion_to_dcm(
-        x[X_Q0], x[X_Q1], x[X_Q2], x[X_Q3]
-    )
+    c = frames.quaternion_to_dcm(x[X_Q0], x[X_Q1], x[X_Q2], x[X_Q3])
     # the air: density at altitude, air-relative velocity in body axes (v - C^T wind)
     _, _, rho = atmosphere.air(int(e[E_ATMOSPHERE]), x[X_ALT])
-    wn, we, wd = e[E_WIND_N], e[E_WIND_E], e[E_WIND_D]
-    u_air = x[X_U] - (c11 * wn + c21 * we + c31 * wd)
-    v_air = x[X_V] - (c12 * wn + c22 * we + c32 * wd)
-    w_air = x[X_W] - (c13 * wn + c23 * we + c33 * wd)
-    airspeed, alpha, beta = aerodynamics.flow_angles(u_air, v_air, w_air)
+    wind_u, wind_v, wind_w = frames.ned_to_body(c, e[E_WIND_N], e[E_WIND_E], e[E_WIND_D])
+    airspeed, alpha, beta = aerodynamics.flow_angles(
+        x[X_U] - wind_u, x[X_V] - wind_v, x[X_W] - wind_w
+    )
 
     # aerodynamics (the book's roll feedback needs the roll angle)
-    phi = math.atan2(c32, c33)
+    phi = math.atan2(c[7], c[8])
     aileron, elevator, rudder = deflections_rad(u, a)
     fx, fy, fz, roll_m, pitch_m, yaw_m = aerodynamics.forces_moments(
         a, rho, airspeed, alpha, beta, x[X_P], x[X_Q], x[X_R], phi, aileron, elevator, rudder
@@ -125,7 +122,7 @@ def derivatives(x: np.ndarray, u: np.ndarray, a: np.ndarray, e: np.ndarray) -> n
     given: clipping and validation are the caller's (sitl.sim.simulation).
     """
     q0, q1, q2, q3 = x[X_Q0], x[X_Q1], x[X_Q2], x[X_Q3]
-    c11, c12, c13, c21, c22, c23, c31, c32, c33 = frames.quaternion_to_dcm(q0, q1, q2, q3)
+    c = frames.quaternion_to_dcm(q0, q1, q2, q3)
     ub, vb, wb = x[X_U], x[X_V], x[X_W]
     p, q, r = x[X_P], x[X_Q], x[X_R]
 
@@ -145,9 +142,9 @@ def derivatives(x: np.ndarray, u: np.ndarray, a: np.ndarray, e: np.ndarray) -> n
         p,
         q,
         r,
-        c31 * g,
-        c32 * g,
-        c33 * g,
+        c[6] * g,
+        c[7] * g,
+        c[8] * g,
         fx,
         fy,
         fz,
@@ -163,9 +160,7 @@ def derivatives(x: np.ndarray, u: np.ndarray, a: np.ndarray, e: np.ndarray) -> n
 
     # kinematics and navigator
     dq0, dq1, dq2, dq3 = frames.quaternion_rates(q0, q1, q2, q3, p, q, r)
-    vn = c11 * ub + c12 * vb + c13 * wb
-    ve = c21 * ub + c22 * vb + c23 * wb
-    vd = c31 * ub + c32 * vb + c33 * wb
+    vn, ve, vd = frames.body_to_ned(c, ub, vb, wb)
     lat_dot, lon_dot, alt_dot = navigator.position_rates(
         int(e[E_EARTH]), x[X_LAT], x[X_ALT], vn, ve, vd
     )

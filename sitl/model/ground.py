@@ -339,11 +339,11 @@ def _wheel_loads(
     u: np.ndarray,
     a: np.ndarray,
     slot: int,
-    dcm: tuple[float, float, float, float, float, float, float, float, float],
+    dcm: frames.Dcm,
     ground_alt_m: float,
 ) -> tuple[float, float, float, float, float, float, float]:
     """One wheel's (F_x, F_y, F_z) [N] body FRD, (L, M, N) [N m] about the CG, normal N [N]."""
-    c11, c12, c13, c21, c22, c23, c31, c32, c33 = dcm
+    c11, c12, _, c21, c22, _, c31, c32, c33 = dcm
     rx, ry, rz = a[slot + W_X], a[slot + W_Y], a[slot + W_Z]
     compression = ground_alt_m - x[X_ALT] + c31 * rx + c32 * ry + c33 * rz
     if compression <= 0.0:
@@ -353,9 +353,7 @@ def _wheel_loads(
     vx = x[X_U] + q * rz - r * ry
     vy = x[X_V] + r * rx - p * rz
     vz = x[X_W] + p * ry - q * rx
-    vn = c11 * vx + c12 * vy + c13 * vz
-    ve = c21 * vx + c22 * vy + c23 * vz
-    vd = c31 * vx + c32 * vy + c33 * vz
+    vn, ve, vd = frames.body_to_ned(dcm, vx, vy, vz)
     stiffness = a[slot + W_STIFFNESS]
     normal = stiffness * compression + a[slot + W_DAMPING] * vd
     travel = a[slot + W_TRAVEL]
@@ -382,11 +380,8 @@ def _wheel_loads(
     f_side = -a[slot + W_SIDE_FRICTION] * normal * math.tanh(v_side / FRICTION_SPEED_SCALE_MPS)
     fn = f_along * hn - f_side * he
     fe = f_along * he + f_side * hn
-    fd = -normal
     # to body axes (C^T) and the moment r x F about the CG
-    fx = c11 * fn + c21 * fe + c31 * fd
-    fy = c12 * fn + c22 * fe + c32 * fd
-    fz = c13 * fn + c23 * fe + c33 * fd
+    fx, fy, fz = frames.ned_to_body(dcm, fn, fe, -normal)
     return fx, fy, fz, ry * fz - rz * fy, rz * fx - rx * fz, rx * fy - ry * fx, normal
 
 
@@ -451,13 +446,13 @@ def point_heights(x: np.ndarray, a: np.ndarray, e: np.ndarray) -> np.ndarray:
     ground = e[E_GROUND_ALT]
     if a[A_GEAR_BLOCK + G_PRESENT] == 0.0 or ground <= NO_GROUND_ALT_M:
         return out
-    _, _, _, _, _, _, c31, c32, c33 = frames.quaternion_to_dcm(x[X_Q0], x[X_Q1], x[X_Q2], x[X_Q3])
+    c = frames.quaternion_to_dcm(x[X_Q0], x[X_Q1], x[X_Q2], x[X_Q3])
     for i in range(N_WHEELS + n_structure):
         if i < N_WHEELS:
             slot = A_GEAR_BLOCK + G_WHEELS + i * WHEEL_SIZE
         else:
             slot = A_GEAR_BLOCK + G_STRUCTURE + (i - N_WHEELS) * POINT_SIZE
-        down = c31 * a[slot] + c32 * a[slot + 1] + c33 * a[slot + 2]
+        _, _, down = frames.body_to_ned(c, a[slot], a[slot + 1], a[slot + 2])
         out[i] = x[X_ALT] - down - ground
     return out
 
@@ -466,12 +461,13 @@ def point_heights(x: np.ndarray, a: np.ndarray, e: np.ndarray) -> np.ndarray:
 def _point_sink_rate(x: np.ndarray, a: np.ndarray, slot: int) -> float:
     """Descent rate [m/s] (NED down) of the body point at a[slot : slot + 3]."""
     rx, ry, rz = a[slot], a[slot + 1], a[slot + 2]
-    _, _, _, _, _, _, c31, c32, c33 = frames.quaternion_to_dcm(x[X_Q0], x[X_Q1], x[X_Q2], x[X_Q3])
+    c = frames.quaternion_to_dcm(x[X_Q0], x[X_Q1], x[X_Q2], x[X_Q3])
     p, q, r = x[X_P], x[X_Q], x[X_R]
     vx = x[X_U] + q * rz - r * ry
     vy = x[X_V] + r * rx - p * rz
     vz = x[X_W] + p * ry - q * rx
-    return c31 * vx + c32 * vy + c33 * vz
+    _, _, vd = frames.body_to_ned(c, vx, vy, vz)
+    return vd
 
 
 @kernel
@@ -607,11 +603,8 @@ def check_contact(
     else:
         point = WHEEL_NAMES[index]
     roll, pitch, _ = frames.quaternion_to_euler(x[X_Q0], x[X_Q1], x[X_Q2], x[X_Q3])
-    c11, c12, c13, c21, c22, c23, _, _, _ = frames.quaternion_to_dcm(
-        x[X_Q0], x[X_Q1], x[X_Q2], x[X_Q3]
-    )
-    vn = c11 * x[X_U] + c12 * x[X_V] + c13 * x[X_W]
-    ve = c21 * x[X_U] + c22 * x[X_V] + c23 * x[X_W]
+    c = frames.quaternion_to_dcm(x[X_Q0], x[X_Q1], x[X_Q2], x[X_Q3])
+    vn, ve, _ = frames.body_to_ned(c, x[X_U], x[X_V], x[X_W])
     return ContactEvent(
         kind=kind,
         cause=cause,
@@ -668,14 +661,11 @@ def resting_state(
     def residual(z: np.ndarray) -> np.ndarray:
         x = build(z)
         fx, fy, fz, roll_m, pitch_m, yaw_m = gear_loads(x, u, a, e)
-        c11, c12, c13, c21, c22, c23, c31, c32, c33 = frames.quaternion_to_dcm(
-            x[X_Q0], x[X_Q1], x[X_Q2], x[X_Q3]
-        )
+        c = frames.quaternion_to_dcm(x[X_Q0], x[X_Q1], x[X_Q2], x[X_Q3])
         g = navigator.gravity_mps2(int(e[E_EARTH]), lat, z[0])
-        down = c31 * fx + c32 * fy + c33 * fz + a[A_MASS] * g
-        north = c11 * roll_m + c12 * pitch_m + c13 * yaw_m
-        east = c21 * roll_m + c22 * pitch_m + c23 * yaw_m
-        return np.array([down, north, east]) / weight_n
+        _, _, force_down = frames.body_to_ned(c, fx, fy, fz)
+        moment_north, moment_east, _ = frames.body_to_ned(c, roll_m, pitch_m, yaw_m)
+        return np.array([force_down + a[A_MASS] * g, moment_north, moment_east]) / weight_n
 
     wheels = aircraft.gear.wheels
     stiffness = sum(w.stiffness for w in wheels)

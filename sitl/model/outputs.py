@@ -36,22 +36,14 @@ N_OUTPUTS = 9
 @kernel
 def flight_outputs(x: np.ndarray, e: np.ndarray) -> np.ndarray:
     """Airspeed, flow angles, NED velocity and Euler angles of state x in environment e."""
-    c11, c12, c13, c21, c22, c23, c31, c32, c33 = frames.quaternion_to_dcm(
-        x[X_Q0], x[X_Q1], x[X_Q2], x[X_Q3]
-    )
+    c = frames.quaternion_to_dcm(x[X_Q0], x[X_Q1], x[X_Q2], x[X_Q3])
     ub, vb, wb = x[X_U], x[X_V], x[X_W]
-    wn, we, wd = e[E_WIND_N], e[E_WIND_E], e[E_WIND_D]
-    airspeed, alpha, beta = aerodynamics.flow_angles(
-        ub - (c11 * wn + c21 * we + c31 * wd),
-        vb - (c12 * wn + c22 * we + c32 * wd),
-        wb - (c13 * wn + c23 * we + c33 * wd),
-    )
+    wind_u, wind_v, wind_w = frames.ned_to_body(c, e[E_WIND_N], e[E_WIND_E], e[E_WIND_D])
+    airspeed, alpha, beta = aerodynamics.flow_angles(ub - wind_u, vb - wind_v, wb - wind_w)
     roll, pitch, yaw = frames.quaternion_to_euler(x[X_Q0], x[X_Q1], x[X_Q2], x[X_Q3])
     out = np.empty(N_OUTPUTS)
     out[O_AIRSPEED], out[O_ALPHA], out[O_BETA] = airspeed, alpha, beta
-    out[O_VN] = c11 * ub + c12 * vb + c13 * wb
-    out[O_VE] = c21 * ub + c22 * vb + c23 * wb
-    out[O_VD] = c31 * ub + c32 * vb + c33 * wb
+    out[O_VN], out[O_VE], out[O_VD] = frames.body_to_ned(c, ub, vb, wb)
     out[O_ROLL], out[O_PITCH] = roll, pitch
     out[O_HEADING] = yaw % (2.0 * math.pi)
     return out

@@ -177,9 +177,4 @@ class State:
     def velocity_ned_mps(self) -> tuple[float, float, float]:
         """Velocity over the ground in NED [m/s] (body velocities through the DCM)."""
         c = frames.quaternion_to_dcm(*self.quaternion)
-        u, v, w = self.u_mps, self.v_mps, self.w_mps
-        return (
-            c[0] * u + c[1] * v + c[2] * w,
-            c[3] * u + c[4] * v + c[5] * w,
-            c[6] * u + c[7] * v + c[8] * w,
-        )
+        return frames.body_to_ned(c, self.u_mps, self.v_mps, self.w_mps)

@@ -80,13 +80,8 @@ def _air_data(
     x: np.ndarray, e: np.ndarray
 ) -> tuple[tuple[float, float, float], float, float, float, float, float]:
     """(velocity NED, pressure, temperature, density, TAS, impact pressure) of state x."""
-    c11, c12, c13, c21, c22, c23, c31, c32, c33 = frames.quaternion_to_dcm(
-        x[X_Q0], x[X_Q1], x[X_Q2], x[X_Q3]
-    )
-    ub, vb, wb = x[X_U], x[X_V], x[X_W]
-    vn = c11 * ub + c12 * vb + c13 * wb
-    ve = c21 * ub + c22 * vb + c23 * wb
-    vd = c31 * ub + c32 * vb + c33 * wb
+    c = frames.quaternion_to_dcm(x[X_Q0], x[X_Q1], x[X_Q2], x[X_Q3])
+    vn, ve, vd = frames.body_to_ned(c, x[X_U], x[X_V], x[X_W])
     temperature, pressure, density = atmosphere.air(int(e[E_ATMOSPHERE]), x[X_ALT])
     airspeed = math.sqrt(
         (vn - e[E_WIND_N]) ** 2 + (ve - e[E_WIND_E]) ** 2 + (vd - e[E_WIND_D]) ** 2

@@ -15,7 +15,6 @@ from dataclasses import dataclass
 from datetime import date
 
 from sitl import frames
-from sitl.compile.jit import kernel
 from sitl.constants import DEG, WGS84_SEMI_MAJOR_AXIS_M
 from sitl.environment import magnetic
 from sitl.model.truth import Truth
@@ -48,19 +47,6 @@ class MagReading:
 
 
 _mag_reading = reading_factory(MagReading)
-
-
-@kernel
-def ned_to_body(
-    q0: float, q1: float, q2: float, q3: float, north: float, east: float, down: float
-) -> tuple[float, float, float]:
-    """A NED vector in body FRD: C^T v, C the body -> NED matrix of quaternion q (w, x, y, z)."""
-    c11, c12, c13, c21, c22, c23, c31, c32, c33 = frames.quaternion_to_dcm(q0, q1, q2, q3)
-    return (
-        c11 * north + c21 * east + c31 * down,
-        c12 * north + c22 * east + c32 * down,
-        c13 * north + c23 * east + c33 * down,
-    )
 
 
 @dataclass(frozen=True)
@@ -133,10 +119,10 @@ class Magnetometer(Sensor[MagReading]):
         return field
 
     def _field_body_gauss(self, truth: Truth) -> tuple[float, float, float]:
-        """The true field in body FRD [G] (one compiled call for the rotation)."""
+        """The true field in body FRD [G]: C^T b_ned, C of the truth's quaternion."""
         n, e, d = self.field_ned_gauss(truth.lat_deg, truth.lon_deg, truth.alt_msl_m)
-        q0, q1, q2, q3 = truth.quaternion
-        return ned_to_body(q0, q1, q2, q3, n, e, d)  # type: ignore[no-any-return]
+        c = frames.quaternion_to_dcm(*truth.quaternion)
+        return frames.ned_to_body(c, n, e, d)
 
     def _measure(self, truth: Truth, time_s: float, effects: FaultEffects) -> MagReading:
         """The NED field rotated into the body, plus its errors."""

@@ -232,12 +232,12 @@ def initial_condition(request: SimulateRequest) -> tuple[State, Controls]:
 def _carried_by_the_wind(state: State, wind_ned_mps: tuple[float, float, float]) -> State:
     """The same state relative to the air, moving with the wind over the ground."""
     c = frames.quaternion_to_dcm(*state.quaternion)
-    wn, we, wd = wind_ned_mps
+    wind_u, wind_v, wind_w = frames.ned_to_body(c, *wind_ned_mps)
     return replace(
         state,
-        u_mps=state.u_mps + c[0] * wn + c[3] * we + c[6] * wd,
-        v_mps=state.v_mps + c[1] * wn + c[4] * we + c[7] * wd,
-        w_mps=state.w_mps + c[2] * wn + c[5] * we + c[8] * wd,
+        u_mps=state.u_mps + wind_u,
+        v_mps=state.v_mps + wind_v,
+        w_mps=state.w_mps + wind_w,
     )
 
 

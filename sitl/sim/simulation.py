@@ -407,8 +407,8 @@ class Simulation:
         x = self._x
         q0, q1, q2, q3 = float(x[X_Q0]), float(x[X_Q1]), float(x[X_Q2]), float(x[X_Q3])
         c = frames.quaternion_to_dcm(q0, q1, q2, q3)
-        u, v, w = float(x[X_U]), float(x[X_V]), float(x[X_W])
-        return float(x[X_ALT]), c[0] * u + c[1] * v + c[2] * w, c[3] * u + c[4] * v + c[5] * w
+        vn, ve, _ = frames.body_to_ned(c, float(x[X_U]), float(x[X_V]), float(x[X_W]))
+        return float(x[X_ALT]), vn, ve
 
     @property
     def state_array(self) -> np.ndarray:
