@@ -130,8 +130,8 @@ def fly_runway(progress: Progress) -> tuple[list, list]:
     from sitl.autopilot.control.guidance import LocalFrame
     from sitl.autopilot.flight.loop import FlightLoop
     from sitl.autopilot.mission.files import load_mission
-    from sitl.model import ground
     from sitl.model.state import Controls
+    from sitl.sim.resting import resting_state
     from sitl.sim.trim import steady_engine
     from sitl.sim.world import WorldConfig
 
@@ -141,7 +141,7 @@ def fly_runway(progress: Progress) -> tuple[list, list]:
     home = LocalFrame(*mission.home)
     book = load_aircraft("book-c172")
     environment = Environment(ground_alt_m=home.alt_msl_m)
-    rest = ground.resting_state(book, environment, home.lat_deg, home.lon_deg, 40.0)
+    rest = resting_state(book, environment, home.lat_deg, home.lon_deg, 40.0)
     rest = steady_engine(book, environment, rest, Controls())
     level_cas = level_tas_mps(book, 0.0, book.aerodynamics.lift_0)
     cruise = level_tas_mps(book, home.alt_msl_m + 300.0, book.aerodynamics.lift_0)

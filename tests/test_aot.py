@@ -64,7 +64,8 @@ KERNELS = """
 import json, sys
 import numpy as np
 from sitl.model import dynamics
-from sitl.model import ground
+from sitl.model import contact, gear
+from sitl.sim.resting import resting_state
 from sitl.model import integrators
 from sitl.compile import jit
 from sitl.environment import magnetic
@@ -95,13 +96,13 @@ steps, code = simulation.checked_advance(integrators.INTEGRATOR_RK4, y, before, 
 out["checked_advance"] = flat((y, before, clipped, steps, code))
 out["truth_fields"] = flat(truth.truth_fields(y, u, a, e))
 field = Environment(ground_alt_m=1779.0)
-rest = ground.resting_state(aircraft, field, 35.1452, -106.7953, 40.0)
+rest = resting_state(aircraft, field, 35.1452, -106.7953, 40.0)
 start = steady_engine(aircraft, field, rest, Controls()).to_array()
 fe, brake = field.pack(), Controls(throttle=1.0, brake=0.5, rudder=0.3).to_array()
-out["gear_loads"] = flat(ground.gear_loads(start, brake, a, fe))
-out["wheel_normal_forces"] = flat(ground.wheel_normal_forces(start, brake, a, fe))
+out["gear_loads"] = flat(gear.gear_loads(start, brake, a, fe))
+out["wheel_normal_forces"] = flat(gear.wheel_normal_forces(start, brake, a, fe))
 roll = simulation.advance(integrators.INTEGRATOR_RK4, start, brake, a, fe, 0.004)
-out["contact_check"] = flat(ground.contact_check(start, roll, a, fe))
+out["contact_check"] = flat(contact.contact_check(start, roll, a, fe))
 gusts = DrydenTurbulence("severe", 7, 0.004)
 out["dryden"] = flat([gusts.step(150.0, 45.0) for _ in range(400)])
 out["field_ned_nt"] = flat(magnetic.field_ned_nt(35.08, -106.65, 1632.0, 2026.9))

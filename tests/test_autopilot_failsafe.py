@@ -234,12 +234,12 @@ def test_the_failsafes_do_not_act_on_the_ground():
 
 
 def load_truth_at_rest():
-    from sitl.model import ground
+    from sitl.sim.resting import resting_state
     from sitl.sim.simulation import Simulation
 
     aircraft = load_aircraft("c172")
     environment = Environment(ground_alt_m=FIELD_M)
-    rest = ground.resting_state(aircraft, environment, HOME.lat_deg, HOME.lon_deg, 0.0)
+    rest = resting_state(aircraft, environment, HOME.lat_deg, HOME.lon_deg, 0.0)
     return Simulation(aircraft, environment, rest).truth()
 
 

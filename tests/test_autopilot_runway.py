@@ -3,7 +3,7 @@
 missions/kaeg-runway-circuit.plan (NAV_TAKEOFF toward the runway's far end to 150 m,
 left-hand traffic at 300 m, a final approach fix 4 km out, NAV_LAND 300 m past the
 threshold), flown on the SENSORS (seeded suite -> Estimator -> Autopilot at 250 Hz)
-from rest on the runway at the threshold (ground.resting_state, engine idling,
+from rest on the runway at the threshold (sitl.sim.resting.resting_state, engine idling,
 brakes on until the autopilot flies). The centreline is the line from the threshold
 (the plan's home) to the take-off item's position (the far end), 40 deg true. The
 world's ground-contact events give the liftoff and the touchdown, each with the
@@ -26,9 +26,9 @@ from sitl.autopilot.flight.loop import FlightLoop
 from sitl.autopilot.mission.executor import Command
 from sitl.autopilot.mission.files import load_mission
 from sitl.environment.conditions import Environment
-from sitl.model import ground
 from sitl.model.state import Controls
 from sitl.profile.aircraft import load_aircraft
+from sitl.sim.resting import resting_state
 from sitl.sim.trim import steady_engine
 from sitl.sim.world import WorldConfig
 
@@ -54,9 +54,7 @@ def runway_start_config(home: LocalFrame, seed: int = SEED, **world) -> WorldCon
     """The c172 at rest on the runway at ``home``, heading 04, engine idling."""
     aircraft = load_aircraft("c172")
     environment = Environment(ground_alt_m=home.alt_msl_m)
-    rest = ground.resting_state(
-        aircraft, environment, home.lat_deg, home.lon_deg, RUNWAY_HEADING_DEG
-    )
+    rest = resting_state(aircraft, environment, home.lat_deg, home.lon_deg, RUNWAY_HEADING_DEG)
     start = steady_engine(aircraft, environment, rest, Controls())
     return WorldConfig(aircraft=aircraft, environment=environment, start=start, seed=seed, **world)
 

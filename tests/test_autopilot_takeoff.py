@@ -1,6 +1,6 @@
 """Runway take-off pieces: TAKEOFF mode and AUTO from the ground, arming, the laws.
 
-Short flights from rest on KAEG's runway (ground.resting_state, heading 40 deg, the
+Short flights from rest on KAEG's runway (sitl.sim.resting.resting_state, heading 40 deg, the
 engine idling), flown on the sensors by FlightLoop; and the steering, glide-path and
 parameter checks as plain functions. (The full take-off, circuit and landing is
 tests/test_autopilot_runway.py.)

@@ -18,10 +18,11 @@ import pytest
 from sitl import frames
 from sitl.environment import atmosphere
 from sitl.environment.conditions import Environment
-from sitl.model import dynamics, ground, navigator
+from sitl.model import contact, dynamics, gear, navigator
 from sitl.model.layout import A_GEAR_BLOCK, A_MASS, E_EARTH, N_CONTROLS, X_ALT, X_LAT
 from sitl.model.state import Controls, State
 from sitl.profile.aircraft import PROFILE_DIR, AircraftProfileError, load_aircraft, parse_profile
+from sitl.sim.resting import RestingStateError, resting_state
 from sitl.sim.simulation import SITL_DT_S, CrashError, Simulation
 from sitl.sim.trim import steady_engine, trim
 
@@ -53,7 +54,7 @@ def field(alt_m: float = FIELD_ALT_M, **kwargs) -> Environment:
 
 
 def at_rest(aircraft, environment: Environment, heading_deg: float = 0.0) -> State:
-    return ground.resting_state(aircraft, environment, FIELD_LAT_DEG, FIELD_LON_DEG, heading_deg)
+    return resting_state(aircraft, environment, FIELD_LAT_DEG, FIELD_LON_DEG, heading_deg)
 
 
 def fly(sim: Simulation, controls: Controls, duration_s: float, until=None):
@@ -74,7 +75,7 @@ def fly(sim: Simulation, controls: Controls, duration_s: float, until=None):
 
 
 def heights(sim: Simulation) -> np.ndarray:
-    return ground.point_heights(sim.state_array, sim._a, sim._e)
+    return contact.point_heights(sim.state_array, sim._a, sim._e)
 
 
 def ground_speed(state: State) -> float:
@@ -84,34 +85,34 @@ def ground_speed(state: State) -> float:
 
 def raised(aircraft, environment, rest: State, clearance_m: float) -> State:
     """``rest`` lifted until its lowest wheel is ``clearance_m`` above the ground."""
-    lowest = ground.point_heights(rest.to_array(), aircraft.pack(), environment.pack())[:3].min()
+    lowest = contact.point_heights(rest.to_array(), aircraft.pack(), environment.pack())[:3].min()
     return replace(rest, alt_m=rest.alt_m + clearance_m - lowest)
 
 
 # --- The profile section ---------------------------------------------------------
 def test_gear_section_parses_into_si_and_packs_into_its_block(c172):
-    gear = c172.gear
-    assert gear.present
-    assert gear.nose.steering_max == pytest.approx(math.radians(10.0))
-    assert gear.left.brake_friction == 0.78 and gear.nose.brake_friction == 0.0
-    assert gear.structure_names == (
+    landing_gear = c172.gear
+    assert landing_gear.present
+    assert landing_gear.nose.steering_max == pytest.approx(math.radians(10.0))
+    assert landing_gear.left.brake_friction == 0.78 and landing_gear.nose.brake_friction == 0.0
+    assert landing_gear.structure_names == (
         "left_wingtip", "right_wingtip", "tail", "propeller_tip", "belly",
     )  # fmt: skip
     assert c172.sources["gear.nose.stiffness"] == "jsbsim"
     assert c172.sources["gear.max_sink_rate"] == "far23"
     a = c172.pack()
-    nose = A_GEAR_BLOCK + ground.G_WHEELS + ground.WHEEL_NOSE * ground.WHEEL_SIZE
-    right = A_GEAR_BLOCK + ground.G_WHEELS + ground.WHEEL_RIGHT * ground.WHEEL_SIZE
-    assert a[A_GEAR_BLOCK + ground.G_PRESENT] == 1.0
-    assert a[A_GEAR_BLOCK + ground.G_MAX_SINK_RATE] == CRASH_SINK_MPS
-    assert a[A_GEAR_BLOCK + ground.G_HEAVY_SINK_RATE] == SAFE_SINK_MPS
-    assert a[nose + ground.W_STIFFNESS] == 26269.0
-    assert a[right + ground.W_Y] == 1.0922
-    assert a[A_GEAR_BLOCK + ground.G_N_STRUCTURE] == 5
+    nose = A_GEAR_BLOCK + gear.G_WHEELS + gear.WHEEL_NOSE * gear.WHEEL_SIZE
+    right = A_GEAR_BLOCK + gear.G_WHEELS + gear.WHEEL_RIGHT * gear.WHEEL_SIZE
+    assert a[A_GEAR_BLOCK + gear.G_PRESENT] == 1.0
+    assert a[A_GEAR_BLOCK + gear.G_MAX_SINK_RATE] == CRASH_SINK_MPS
+    assert a[A_GEAR_BLOCK + gear.G_HEAVY_SINK_RATE] == SAFE_SINK_MPS
+    assert a[nose + gear.W_STIFFNESS] == 26269.0
+    assert a[right + gear.W_Y] == 1.0922
+    assert a[A_GEAR_BLOCK + gear.G_N_STRUCTURE] == 5
     # JSBSim c172p: a wheelbase of 1.65 m and a main track of 2.18 m
-    assert gear.nose.x - gear.left.x == pytest.approx(1.651, abs=1e-3)
-    assert gear.right.y - gear.left.y == pytest.approx(2.184, abs=1e-3)
-    assert ("nose.stiffness", 26269.0) in gear.rows()
+    assert landing_gear.nose.x - landing_gear.left.x == pytest.approx(1.651, abs=1e-3)
+    assert landing_gear.right.y - landing_gear.left.y == pytest.approx(2.184, abs=1e-3)
+    assert ("nose.stiffness", 26269.0) in landing_gear.rows()
     book = load_aircraft("book-c172")
     assert book.gear.present and book.sources["gear.nose.x"] == "jsbsim"
 
@@ -174,14 +175,14 @@ def test_no_gear_or_no_ground_means_no_force(c172):
     document.pop("gear")
     gearless = parse_profile("c172.toml", document)
     assert not gearless.gear.present
-    assert ground.gear_loads(buried, u, gearless.pack(), field().pack()) == (0.0,) * 6
-    assert ground.gear_loads(x, u, c172.pack(), Environment().pack()) == (0.0,) * 6
-    assert np.all(np.isinf(ground.point_heights(x, c172.pack(), Environment().pack())))
-    assert ground.check_contact(buried, buried, c172.pack(), Environment().pack()) is None
-    with pytest.raises(ground.RestingStateError, match="ground_alt_m"):
-        ground.resting_state(c172, Environment())
-    with pytest.raises(ground.RestingStateError, match=r"no \[gear\]"):
-        ground.resting_state(gearless, field())
+    assert gear.gear_loads(buried, u, gearless.pack(), field().pack()) == (0.0,) * 6
+    assert gear.gear_loads(x, u, c172.pack(), Environment().pack()) == (0.0,) * 6
+    assert np.all(np.isinf(contact.point_heights(x, c172.pack(), Environment().pack())))
+    assert contact.check_contact(buried, buried, c172.pack(), Environment().pack()) is None
+    with pytest.raises(RestingStateError, match="ground_alt_m"):
+        resting_state(c172, Environment())
+    with pytest.raises(RestingStateError, match=r"no \[gear\]"):
+        resting_state(gearless, field())
 
 
 # --- At rest ---------------------------------------------------------------------
@@ -195,21 +196,21 @@ def test_at_rest_the_wheels_carry_the_weight_as_jsbsim_c172p_does(c172):
     assert math.degrees(heading) == pytest.approx(75.0)
     assert math.degrees(pitch) == pytest.approx(JSBSIM_REST_PITCH_DEG, abs=0.05)
     assert rest.alt_m == pytest.approx(JSBSIM_REST_CG_HEIGHT_M, abs=2e-3)
-    h = ground.point_heights(x, a, e)
+    h = contact.point_heights(x, a, e)
     assert -h[0] == pytest.approx(JSBSIM_NOSE_COMPRESSION_M, rel=0.02)  # static deflection
     assert -h[1] == pytest.approx(JSBSIM_MAIN_COMPRESSION_M, rel=0.02)
     assert h[1] == pytest.approx(h[2], abs=1e-12)
     assert np.all(h[3:] > 0.1)  # every structure point clear: the propeller tip by 14 cm
     # the weight, shared in the ratio of the horizontal lever arms about the CG
-    normals = ground.wheel_normal_forces(x, np.zeros(N_CONTROLS), a, e)
+    normals = gear.wheel_normal_forces(x, np.zeros(N_CONTROLS), a, e)
     weight = a[A_MASS] * navigator.gravity_mps2(int(e[E_EARTH]), x[X_LAT], rest.alt_m)
     assert normals.sum() == pytest.approx(weight, rel=1e-9)
-    gear = c172.gear
+    landing_gear = c172.gear
 
     def arm(w):
         return w.x * math.cos(pitch) + w.z * math.sin(pitch)
 
-    nose_share = -arm(gear.left) / (arm(gear.nose) - arm(gear.left))
+    nose_share = -arm(landing_gear.left) / (arm(landing_gear.nose) - arm(landing_gear.left))
     assert normals[0] / weight == pytest.approx(nose_share, rel=1e-6)
     assert nose_share == pytest.approx(0.245, abs=0.005)  # JSBSim: 24.6%
 
@@ -352,8 +353,8 @@ def test_a_wingtip_on_the_ground_in_a_60_deg_bank_is_a_crash(c172, bank_deg, tip
         rest, quaternion=frames.euler_to_quaternion(math.radians(bank_deg), pitch, heading)
     )
     a, e = c172.pack(), environment.pack()
-    assert ground.check_contact(rest.to_array(), rest.to_array(), a, e, c172.gear) is None
-    event = ground.check_contact(rest.to_array(), banked.to_array(), a, e, c172.gear)
+    assert contact.check_contact(rest.to_array(), rest.to_array(), a, e, c172.gear) is None
+    event = contact.check_contact(rest.to_array(), banked.to_array(), a, e, c172.gear)
     assert event.crash and event.cause == "structure strike" and event.point == tip
     assert event.height_m < 0.0
     assert math.degrees(event.roll_rad) == pytest.approx(bank_deg)
@@ -406,9 +407,9 @@ def test_the_nose_wheel_steers_with_the_rudder(c172, rudder):
     sim = Simulation(c172, environment, rolling(c172, environment, 5.0))
     assert fly(sim, Controls(rudder=rudder), 3.0) == []
     state = sim.state
-    gear = c172.gear
+    landing_gear = c172.gear
     # a kinematic turn about a point abeam the main axle: R = wheelbase / tan(steering)
-    radius = (gear.nose.x - gear.left.x) / math.tan(gear.nose.steering_max)
+    radius = (landing_gear.nose.x - landing_gear.left.x) / math.tan(landing_gear.nose.steering_max)
     assert math.copysign(1.0, state.r_radps) == rudder  # + rudder turns right
     assert ground_speed(state) / abs(state.r_radps) == pytest.approx(radius, rel=0.03)
     assert math.degrees(state.euler_rad[2]) * rudder > 60.0  # about 70 deg in 3 s

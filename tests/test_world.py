@@ -9,7 +9,6 @@ import pytest
 
 from sitl.environment import atmosphere, magnetic
 from sitl.environment.conditions import Environment
-from sitl.model import ground
 from sitl.model.outputs import O_AIRSPEED, O_ROLL
 from sitl.model.state import Controls
 from sitl.profile.aircraft import load_aircraft
@@ -22,6 +21,7 @@ from sitl.sensors import (
     SensorSuiteConfig,
 )
 from sitl.sim.faults import ScheduledFault
+from sitl.sim.resting import resting_state
 from sitl.sim.simulation import SITL_DT_S
 from sitl.sim.trim import steady_engine, trim
 from sitl.sim.world import World, WorldConfig
@@ -45,7 +45,7 @@ def run(world: World, controls, seconds: float):
 @pytest.fixture(scope="module")
 def parked():
     env = Environment(ground_alt_m=KAEG_ELEVATION_M)
-    rest = ground.resting_state(C172, env, heading_deg=40.0, **KAEG)
+    rest = resting_state(C172, env, heading_deg=40.0, **KAEG)
     idle = steady_engine(C172, env, rest, Controls())
     world = World(WorldConfig(aircraft=C172, environment=env, start=idle, seed=7))
     readings = run(world, Controls(brake=1.0), 60.0)

@@ -20,13 +20,14 @@ import pytest
 
 from sitl.environment.conditions import Environment
 from sitl.frozen import reading_factory
-from sitl.model import ground
+from sitl.model import contact
 from sitl.model.layout import X_ALT
 from sitl.model.state import Controls, State
 from sitl.model.truth import Truth
 from sitl.profile.aircraft import load_aircraft
 from sitl.sensors import noise
 from sitl.sim.faults import ScheduledFault
+from sitl.sim.resting import resting_state
 from sitl.sim.simulation import CONTACT_CLEARANCE_M, Simulation, gear_reach_m
 from sitl.sim.trim import steady_engine, trim
 from sitl.sim.world import World, WorldConfig
@@ -121,7 +122,7 @@ def test_step_truth_is_step_then_the_truth_bit_for_bit():
 
 def test_step_truth_across_a_touchdown_and_the_contact_check_near_the_ground():
     environment = Environment(ground_alt_m=FIELD_M)
-    rest = ground.resting_state(C172, environment, 35.1452, -106.7953, 40.0)
+    rest = resting_state(C172, environment, 35.1452, -106.7953, 40.0)
     dropped = replace(steady_engine(C172, environment, rest, Controls()), alt_m=rest.alt_m + 0.3)
     fused, plain = twins(environment, dropped)
     fused_interval, plain_interval = fused.start_interval(), plain.start_interval()
@@ -145,11 +146,11 @@ def test_no_gear_point_is_lower_than_the_gear_s_reach():
         q /= np.linalg.norm(q)
         state = replace(CRUISE.state, quaternion=tuple(q), alt_m=FIELD_M + reach)
         x = state.to_array()
-        lowest = min(lowest, float(ground.point_heights(x, a, e).min()))
+        lowest = min(lowest, float(contact.point_heights(x, a, e).min()))
     assert -1e-9 < lowest < 0.05 * reach  # the bound holds and is nearly reached
     # just above the clearance nothing is found, whatever the attitude
     x = replace(CRUISE.state, alt_m=FIELD_M + reach + CONTACT_CLEARANCE_M).to_array()
-    assert x[X_ALT] > FIELD_M and ground.contact_check(x, x, a, e)[0] == ground.CONTACT_NONE
+    assert x[X_ALT] > FIELD_M and contact.contact_check(x, x, a, e)[0] == contact.CONTACT_NONE
 
 
 def world_config(**overrides) -> WorldConfig:

@@ -32,10 +32,10 @@ from collections.abc import Sequence
 from typing import NoReturn
 
 from sitl.environment.wind import SteadyWind, parse_wind
-from sitl.model.ground import RestingStateError
 from sitl.profile.aircraft import AircraftProfileError, list_aircraft, load_aircraft
 from sitl.sim.faults import ScheduledFault
 from sitl.sim.openloop import ControlInput, SimulateRequest, describe_aircraft, simulate
+from sitl.sim.resting import RestingStateError
 from sitl.sim.trim import TrimError
 
 # Commands that live at the edges (bridge/): each module has register(commands),

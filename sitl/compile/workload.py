@@ -115,9 +115,9 @@ def runway_take_off(directory: Path) -> None:
     from sitl.autopilot.flight.loop import FlightLoop
     from sitl.autopilot.mission.files import load_mission
     from sitl.environment.conditions import Environment
-    from sitl.model import ground
     from sitl.model.state import Controls
     from sitl.profile.aircraft import load_aircraft
+    from sitl.sim.resting import resting_state
     from sitl.sim.trim import steady_engine
     from sitl.sim.world import WorldConfig
 
@@ -128,9 +128,7 @@ def runway_take_off(directory: Path) -> None:
     home = LocalFrame(*mission.home)
     aircraft = load_aircraft("c172")
     environment = Environment(ground_alt_m=home.alt_msl_m)
-    rest = ground.resting_state(
-        aircraft, environment, home.lat_deg, home.lon_deg, RUNWAY_HEADING_DEG
-    )
+    rest = resting_state(aircraft, environment, home.lat_deg, home.lon_deg, RUNWAY_HEADING_DEG)
     start = steady_engine(aircraft, environment, rest, Controls())
     loop = FlightLoop(
         WorldConfig(

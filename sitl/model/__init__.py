@@ -2,8 +2,9 @@
 
 Owns the state and control layouts, the pure derivative ``dynamics.derivatives``
 (aerodynamics -> propulsion -> landing gear -> rigid body -> attitude kinematics ->
-navigator), the integrators, the ground contact, and what is read off a state
-(outputs, truth). No clocks, no I/O, no randomness. May import ``sitl.frames``,
-``sitl.geodesy``, ``sitl.constants``, ``sitl.frozen``, ``sitl.compile``,
-``sitl.environment`` and ``sitl.profile``; nothing above them.
+navigator), the integrators, the gear's loads and the ground contact events
+(``gear``, ``contact``), and what is read off a state (outputs, truth). No clocks,
+no I/O, no randomness. May import ``sitl.frames``, ``sitl.geodesy``,
+``sitl.constants``, ``sitl.frozen``, ``sitl.compile``, ``sitl.environment`` and
+``sitl.profile``; nothing above them.
 """

@@ -14,7 +14,7 @@ import numpy as np
 from sitl import frames
 from sitl.compile.jit import kernel
 from sitl.environment import atmosphere
-from sitl.model import aerodynamics, ground, navigator, propulsion, rigid_body
+from sitl.model import aerodynamics, gear, navigator, propulsion, rigid_body
 from sitl.model.layout import (
     A_AILERON_MAX,
     A_DAMP_P,
@@ -101,7 +101,7 @@ def loads(
     roll_m += torque
 
     # landing gear on the ground
-    gfx, gfy, gfz, gl, gm, gn = ground.gear_loads(x, u, a, e)
+    gfx, gfy, gfz, gl, gm, gn = gear.gear_loads(x, u, a, e)
     return (
         fx + gfx,
         fy + gfy,

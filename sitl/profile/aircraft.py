@@ -20,9 +20,9 @@ from typing import Any
 import numpy as np
 
 from sitl.model import layout
-from sitl.model.ground import LandingGear
 from sitl.model.propulsion import Propulsion
 from sitl.profile.actuators import ActuatorMap
+from sitl.profile.gear import LandingGear
 from sitl.profile.schema import AircraftProfileError, ScalarSection
 from sitl.profile.schema import number as _number
 

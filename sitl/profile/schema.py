@@ -6,7 +6,7 @@ A section of a profile is a frozen dataclass whose fields are declared with
 dimension, converts to SI, checks the source names an entry of [sources], and packs
 the value into its slot of the aircraft vector (sitl.model.layout). Each model module
 owns its section (the propulsion section lives in sitl/model/propulsion.py, the landing
-gear in sitl/model/ground.py); sitl/profile/aircraft.py composes them.
+gear in sitl/profile/gear.py); sitl/profile/aircraft.py composes them.
 """
 
 import math

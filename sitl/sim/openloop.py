@@ -21,7 +21,6 @@ from rich.table import Table
 from sitl import frames
 from sitl.environment.conditions import Environment
 from sitl.environment.wind import SteadyWind
-from sitl.model import ground
 from sitl.model.layout import CONTROL_NAMES
 from sitl.model.outputs import (
     O_AIRSPEED,
@@ -39,6 +38,7 @@ from sitl.profile.aircraft import AircraftProfile, ModelOptions, load_aircraft
 from sitl.sensors import SensorSuiteConfig, load_sensor_config
 from sitl.sensors.csv_log import SensorCsvWriter
 from sitl.sim.faults import ScheduledFault
+from sitl.sim.resting import resting_state
 from sitl.sim.simulation import (
     BOOK_DT_S,
     SITL_DT_S,
@@ -201,9 +201,7 @@ def initial_condition(request: SimulateRequest) -> tuple[State, Controls]:
     aircraft, options = request.aircraft, request.config.options
     still = replace(request.environment, wind_ned_mps=(0.0, 0.0, 0.0))
     if request.runway:
-        rest = ground.resting_state(
-            aircraft, still, request.lat_deg, request.lon_deg, request.heading_deg
-        )
+        rest = resting_state(aircraft, still, request.lat_deg, request.lon_deg, request.heading_deg)
         return steady_engine(aircraft, still, rest, Controls(), options), Controls()
     if request.trimmed:
         t = trim(

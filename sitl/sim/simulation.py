@@ -15,7 +15,7 @@ import numpy as np
 from sitl import frames
 from sitl.compile.jit import kernel
 from sitl.environment.conditions import Environment
-from sitl.model import dynamics, ground, integrators, navigator
+from sitl.model import contact, dynamics, gear, integrators, navigator
 from sitl.model.layout import (
     A_GEAR_BLOCK,
     E_EARTH,
@@ -60,7 +60,7 @@ from sitl.profile.aircraft import AircraftProfile, ModelOptions
 BOOK_DT_S = 0.1  # the book's loop period (MODEL.md)
 SITL_DT_S = 0.004  # 250 Hz, the IMU rate PX4 expects (PROTOCOL.md, IMU_INTEG_RATE)
 # Longest step at which the landing gear is stable under RK4: its friction mode is
-# about -290 1/s (sitl.model.ground, FRICTION_SPEED_SCALE_MPS) and RK4 is stable to
+# about -290 1/s (sitl.model.gear, FRICTION_SPEED_SCALE_MPS) and RK4 is stable to
 # |lambda dt| < 2.79, so 9.6 ms; 10 ms with the rounding the number deserves.
 MAX_GROUND_DT_S = 0.01
 
@@ -80,7 +80,7 @@ class NonFiniteStateError(RuntimeError):
 class CrashError(RuntimeError):
     """The aircraft crashed (a hard landing or a structure strike): the flight is over."""
 
-    def __init__(self, time_s: float, event: ground.ContactEvent) -> None:
+    def __init__(self, time_s: float, event: contact.ContactEvent) -> None:
         """Name the simulated time [s] and the event with its numbers."""
         super().__init__(f"crash at t = {time_s:.3f} s: {event.message}")
         self.time_s = time_s
@@ -163,13 +163,11 @@ def gear_reach_m(a: np.ndarray) -> float:
     """The largest distance [m] from the CG of a gear point (wheel contact or structure).
 
     No point is lower than the CG by more than this, whatever the attitude: above
-    the ground by more (and CONTACT_CLEARANCE_M), ground.contact_check finds nothing.
+    the ground by more (and CONTACT_CLEARANCE_M), contact.contact_check finds nothing.
     """
-    n_structure = int(a[A_GEAR_BLOCK + ground.G_N_STRUCTURE])
-    wheels = [
-        A_GEAR_BLOCK + ground.G_WHEELS + i * ground.WHEEL_SIZE for i in range(ground.N_WHEELS)
-    ]
-    points = [A_GEAR_BLOCK + ground.G_STRUCTURE + j * ground.POINT_SIZE for j in range(n_structure)]
+    n_structure = int(a[A_GEAR_BLOCK + gear.G_N_STRUCTURE])
+    wheels = [A_GEAR_BLOCK + gear.G_WHEELS + i * gear.WHEEL_SIZE for i in range(gear.N_WHEELS)]
+    points = [A_GEAR_BLOCK + gear.G_STRUCTURE + j * gear.POINT_SIZE for j in range(n_structure)]
     return max((math.hypot(a[k], a[k + 1], a[k + 2]) for k in wheels + points), default=0.0)
 
 
@@ -195,7 +193,7 @@ def checked_advance(
     state x advances in place. Stops early at the first non-finite state
     (STEP_DEPARTED: x is the last finite state) or right after the first step with a
     ground contact event (STEP_CONTACT: ``x_before`` is the state one step before x;
-    the caller reads the event with ground.check_contact; it is checked for only
+    the caller reads the event with contact.check_contact; it is checked for only
     below ``clear_alt`` [m MSL], above which no gear point can reach the ground:
     Simulation's ``_clear_alt_m``). A NaN never reaches the physics: non-finite
     controls (STEP_BAD_CONTROLS) leave x and u untouched.
@@ -229,12 +227,12 @@ def checked_advance(
             for i in range(S_KZ + 1):
                 sums[i] += 0.5 * (before[i] + after[i])
             before = after
-        # (ground.contact_check only near the ground: it finds nothing above clear_alt)
+        # (contact.contact_check only near the ground: it finds nothing above clear_alt)
         if current[X_ALT] > clear_alt and y[X_ALT] > clear_alt:
-            code = ground.CONTACT_NONE
+            code = contact.CONTACT_NONE
         else:
-            code, _, _, _ = ground.contact_check(current, y, a, e)
-        if code != ground.CONTACT_NONE:
+            code, _, _, _ = contact.contact_check(current, y, a, e)
+        if code != contact.CONTACT_NONE:
             x_before[:] = current
             x[:] = y
             return k + 1, STEP_CONTACT
@@ -365,7 +363,7 @@ class Simulation:
         self._no_sums = np.zeros(N_SUMS)  # (the sums argument of a step without interval)
         self.time_s = 0.0
         self.steps = 0
-        self.contact_events: list[tuple[float, ground.ContactEvent]] = []
+        self.contact_events: list[tuple[float, contact.ContactEvent]] = []
         self.crash: CrashError | None = None
         self._truth: Truth | None = None  # of the current state, controls and environment
 
@@ -435,7 +433,7 @@ class Simulation:
     def _clear_alt(self) -> float:
         """Altitude [m MSL] above which no gear point reaches the ground (-inf: none)."""
         ground_alt = self.environment.ground_alt_m
-        if ground_alt is None or self._a[A_GEAR_BLOCK + ground.G_PRESENT] == 0.0:
+        if ground_alt is None or self._a[A_GEAR_BLOCK + gear.G_PRESENT] == 0.0:
             return -math.inf
         return ground_alt + self._gear_reach_m + CONTACT_CLEARANCE_M
 
@@ -557,7 +555,7 @@ class Simulation:
 
     def _record_contact(self, x_before: np.ndarray) -> None:
         """Turn the contact of the last step into an event; a crash ends the flight."""
-        event = ground.check_contact(x_before, self._x, self._a, self._e, self.aircraft.gear)
+        event = contact.check_contact(x_before, self._x, self._a, self._e, self.aircraft.gear)
         if event is None:
             return
         self.contact_events.append((self.time_s, event))
