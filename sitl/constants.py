@@ -45,4 +45,3 @@ AIR_HEAT_CAPACITY_RATIO = 1.4  # gamma of dry air (US76 eq. 50)
 DEG = math.pi / 180.0  # one degree in radians
 KNOT_MPS = 1852.0 / 3600.0  # one international knot in m/s
 FOOT_M = 0.3048  # one international foot in metres
-POUND_KG = 0.45359237  # one avoirdupois pound in kilograms

@@ -117,22 +117,6 @@ _VERTICAL_TOLERANCE = 1e-12
 
 
 @kernel
-def euler_rates(
-    phi: float, theta: float, p: float, q: float, r: float
-) -> tuple[float, float, float]:
-    """The book's Euler-angle kinematics: (phi', theta', psi') [rad/s] from body rates.
-
-    Singular at theta = +-90 deg; the simulator integrates the quaternion instead
-    and this form serves reporting and tests.
-    """
-    sphi, cphi = math.sin(phi), math.cos(phi)
-    phi_dot = p + (q * sphi + r * cphi) * math.tan(theta)
-    theta_dot = q * cphi - r * sphi
-    psi_dot = (q * sphi + r * cphi) / math.cos(theta)
-    return phi_dot, theta_dot, psi_dot
-
-
-@kernel
 def quaternion_rates(
     q0: float, q1: float, q2: float, q3: float, p: float, q: float, r: float
 ) -> tuple[float, float, float, float]:

@@ -234,6 +234,21 @@ def test_body_to_ned_sums_each_row_left_to_right() -> None:
 # --- Euler-angle kinematics -----------------------------------------------------------
 
 
+def _book_euler_rates(
+    phi: float, theta: float, p: float, q: float, r: float
+) -> tuple[float, float, float]:
+    """The book's Euler-angle kinematics: (phi', theta', psi') [rad/s] from body rates.
+
+    Singular at theta = +-90 deg, which is why the simulator integrates the quaternion;
+    here it is the independent reference for that integration.
+    """
+    sphi, cphi = math.sin(phi), math.cos(phi)
+    phi_dot = p + (q * sphi + r * cphi) * math.tan(theta)
+    theta_dot = q * cphi - r * sphi
+    psi_dot = (q * sphi + r * cphi) / math.cos(theta)
+    return phi_dot, theta_dot, psi_dot
+
+
 @pytest.mark.parametrize(
     "euler",
     [(0.0, 0.0, 0.0), (0.3, 0.4, 1.0), (-1.2, -0.7, -2.5), (2.5, 1.2, 0.1), (-2.9, -1.45, 2.9)],
@@ -247,7 +262,7 @@ def test_euler_rates_are_the_derivative_of_the_integrated_attitude(
     ahead = np.array(frames.quaternion_to_euler(*_advance_quaternion(q, rates, h)))
     behind = np.array(frames.quaternion_to_euler(*_advance_quaternion(q, rates, -h)))
     numeric = _wrapped(ahead - behind) / (2.0 * h)
-    analytic = np.array(frames.euler_rates(euler[0], euler[1], *rates))
+    analytic = np.array(_book_euler_rates(euler[0], euler[1], *rates))
     # the truncation error h^2 f''' / 6 grows as 1/cos(theta)^3 (measured: 1.4e-9 at
     # theta = 0, 1.2e-6 at theta = -83 deg; a wrong term would be off by ~0.1 rad/s)
     scale = 1.0 / math.cos(euler[1])
@@ -257,7 +272,7 @@ def test_euler_rates_are_the_derivative_of_the_integrated_attitude(
 def test_euler_rates_of_a_pure_pitch_rate_in_a_bank() -> None:
     """In a 60 deg bank a body pitch rate splits into pitch (cos phi) and yaw (sin phi)."""
     phi = math.radians(60.0)
-    phi_dot, theta_dot, psi_dot = frames.euler_rates(phi, 0.0, 0.0, 0.1, 0.0)
+    phi_dot, theta_dot, psi_dot = _book_euler_rates(phi, 0.0, 0.0, 0.1, 0.0)
     assert phi_dot == pytest.approx(0.0, abs=1e-16)
     assert theta_dot == pytest.approx(0.05, rel=1e-14)
     assert psi_dot == pytest.approx(0.1 * math.sqrt(0.75), rel=1e-14)

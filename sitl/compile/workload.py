@@ -278,7 +278,7 @@ def library_calls(_directory: Path) -> None:
     rk4, dt = integrators.INTEGRATOR_RK4, simulation.SITL_DT_S
     calls: tuple[Callable[[], object], ...] = (
         lambda: simulation.advance_many(rk4, x, u, a, e, dt, 2),
-        lambda: truth.truth_vector(x, u, a, e),
+        lambda: truth.truth_fields(x, u, a, e),
         lambda: DrydenTurbulence("light", SEED, dt).sample(3, 300.0, 50.0),
         lambda: noise.gauss_markov_path(np.zeros(3), 0.99, np.ones((4, 3))),
     )

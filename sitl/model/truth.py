@@ -36,32 +36,6 @@ from sitl.model.layout import (
     X_W,
 )
 
-# Slots of the truth vector
-T_FX, T_FY, T_FZ = 0, 1, 2  # specific force, body FRD [m/s^2]
-T_VN, T_VE, T_VD = 3, 4, 5  # velocity over the ground, NED [m/s]
-T_PRESSURE = 6  # static pressure [Pa]
-T_TEMPERATURE = 7  # static air temperature [K]
-T_DENSITY = 8  # air density [kg/m^3]
-T_AIRSPEED = 9  # true airspeed [m/s]
-T_IMPACT_PRESSURE = 10  # pitot minus static pressure [Pa]
-N_TRUTH = 11
-
-
-@kernel
-def truth_vector(x: np.ndarray, u: np.ndarray, a: np.ndarray, e: np.ndarray) -> np.ndarray:
-    """The measurable quantities of state x (layout T_*)."""
-    out = np.empty(N_TRUTH)
-    (
-        (out[T_FX], out[T_FY], out[T_FZ]),
-        (out[T_VN], out[T_VE], out[T_VD]),
-        out[T_PRESSURE],
-        out[T_TEMPERATURE],
-        out[T_DENSITY],
-        out[T_AIRSPEED],
-        out[T_IMPACT_PRESSURE],
-    ) = _measurable(x, u, a, e)
-    return out
-
 
 @kernel
 def _measurable(
