@@ -116,9 +116,9 @@ def runway_take_off(directory: Path) -> None:
     from sitl.autopilot.flight.loop import FlightLoop
     from sitl.autopilot.mission.files import load_mission
     from sitl.environment.conditions import Environment
-    from sitl.model import ground
     from sitl.model.state import Controls
     from sitl.profile.aircraft import load_aircraft
+    from sitl.sim.resting import resting_state
     from sitl.sim.trim import steady_engine
     from sitl.sim.world import WorldConfig
 
@@ -129,9 +129,7 @@ def runway_take_off(directory: Path) -> None:
     home = LocalFrame(*mission.home)
     aircraft = load_aircraft("c172")
     environment = Environment(ground_alt_m=home.alt_msl_m)
-    rest = ground.resting_state(
-        aircraft, environment, home.lat_deg, home.lon_deg, RUNWAY_HEADING_DEG
-    )
+    rest = resting_state(aircraft, environment, home.lat_deg, home.lon_deg, RUNWAY_HEADING_DEG)
     start = steady_engine(aircraft, environment, rest, Controls())
     loop = FlightLoop(
         WorldConfig(
@@ -281,7 +279,7 @@ def library_calls(_directory: Path) -> None:
     rk4, dt = integrators.INTEGRATOR_RK4, simulation.SITL_DT_S
     calls: tuple[Callable[[], object], ...] = (
         lambda: simulation.advance_many(rk4, x, u, a, e, dt, 2),
-        lambda: truth.truth_vector(x, u, a, e),
+        lambda: truth.truth_fields(x, u, a, e),
         lambda: DrydenTurbulence("light", SEED, dt).sample(3, 300.0, 50.0),
         lambda: noise.gauss_markov_path(np.zeros(3), 0.99, np.ones((4, 3))),
     )

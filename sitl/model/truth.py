@@ -36,32 +36,6 @@ from sitl.model.layout import (
     X_W,
 )
 
-# Slots of the truth vector
-T_FX, T_FY, T_FZ = 0, 1, 2  # specific force, body FRD [m/s^2]
-T_VN, T_VE, T_VD = 3, 4, 5  # velocity over the ground, NED [m/s]
-T_PRESSURE = 6  # static pressure [Pa]
-T_TEMPERATURE = 7  # static air temperature [K]
-T_DENSITY = 8  # air density [kg/m^3]
-T_AIRSPEED = 9  # true airspeed [m/s]
-T_IMPACT_PRESSURE = 10  # pitot minus static pressure [Pa]
-N_TRUTH = 11
-
-
-@kernel
-def truth_vector(x: np.ndarray, u: np.ndarray, a: np.ndarray, e: np.ndarray) -> np.ndarray:
-    """The measurable quantities of state x (layout T_*)."""
-    out = np.empty(N_TRUTH)
-    (
-        (out[T_FX], out[T_FY], out[T_FZ]),
-        (out[T_VN], out[T_VE], out[T_VD]),
-        out[T_PRESSURE],
-        out[T_TEMPERATURE],
-        out[T_DENSITY],
-        out[T_AIRSPEED],
-        out[T_IMPACT_PRESSURE],
-    ) = _measurable(x, u, a, e)
-    return out
-
 
 @kernel
 def _measurable(
@@ -80,13 +54,8 @@ def _air_data(
     x: np.ndarray, e: np.ndarray
 ) -> tuple[tuple[float, float, float], float, float, float, float, float]:
     """(velocity NED, pressure, temperature, density, TAS, impact pressure) of state x."""
-    c11, c12, c13, c21, c22, c23, c31, c32, c33 = frames.quaternion_to_dcm(
-        x[X_Q0], x[X_Q1], x[X_Q2], x[X_Q3]
-    )
-    ub, vb, wb = x[X_U], x[X_V], x[X_W]
-    vn = c11 * ub + c12 * vb + c13 * wb
-    ve = c21 * ub + c22 * vb + c23 * wb
-    vd = c31 * ub + c32 * vb + c33 * wb
+    c = frames.quaternion_to_dcm(x[X_Q0], x[X_Q1], x[X_Q2], x[X_Q3])
+    vn, ve, vd = frames.body_to_ned(c, x[X_U], x[X_V], x[X_W])
     temperature, pressure, density = atmosphere.air(int(e[E_ATMOSPHERE]), x[X_ALT])
     airspeed = math.sqrt(
         (vn - e[E_WIND_N]) ** 2 + (ve - e[E_WIND_E]) ** 2 + (vd - e[E_WIND_D]) ** 2
