@@ -10,7 +10,7 @@ import pytest
 
 from sitl.environment import atmosphere
 from sitl.environment.conditions import Environment
-from sitl.model import dynamics, engine, propeller, propulsion
+from sitl.model import dynamics
 from sitl.model.layout import (
     E_ENGINE_FAILED,
     N_CONTROLS,
@@ -21,7 +21,8 @@ from sitl.model.layout import (
     X_U,
     X_W,
 )
-from sitl.model.propulsion import PistonPropeller, ThrustCurve
+from sitl.model.powerplant import engine, propeller, propulsion
+from sitl.model.powerplant.propulsion import PistonPropeller, ThrustCurve
 from sitl.model.state import Controls, State
 from sitl.profile.aircraft import PROFILE_DIR, AircraftProfileError, load_aircraft, parse_profile
 from sitl.sim.simulation import Simulation
@@ -74,7 +75,8 @@ def shaft_only(x, u, a, e, seconds, dt=0.002):
 # --- Thrust against JSBSim's c172p ---------------------------------------------------
 # At sea level JSBSim's full-rich mixture is its best-power mixture and our engine
 # reproduces its power to 0.1%: thrust within 1% (measured: 0.05%). At 1000 m JSBSim's
-# richer mixture makes 4-6% more power than the charge-density law (sitl.model.engine), and
+# richer mixture makes 4-6% more power than the charge-density law
+# (sitl.model.powerplant.engine), and
 # its thrust is 2-6% higher at full throttle, 6% at the cruise throttle: within 8%.
 JSBSIM_TOLERANCE = {0.0: 0.01, 1000.0: 0.08}
 

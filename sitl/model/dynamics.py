@@ -14,7 +14,7 @@ import numpy as np
 from sitl import frames
 from sitl.compile.jit import kernel
 from sitl.environment import atmosphere
-from sitl.model import aerodynamics, gear, navigator, propulsion, rigid_body
+from sitl.model import aerodynamics, gear, navigator, rigid_body
 from sitl.model.layout import (
     A_AILERON_MAX,
     A_DAMP_P,
@@ -56,6 +56,7 @@ from sitl.model.layout import (
     X_V,
     X_W,
 )
+from sitl.model.powerplant import propulsion
 
 
 @kernel

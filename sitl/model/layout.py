@@ -114,6 +114,8 @@ A_OPT_DAMPING = 53  # rate damping: the book's k terms and the rate derivatives
 # blocks owned by one model each; the model names its slots as offsets in the block
 A_GEAR_BLOCK = 54  # sitl.model.gear: wheels, structure contact points, touchdown limits
 GEAR_BLOCK_SIZE = 64
-A_ENGINE_BLOCK = A_GEAR_BLOCK + GEAR_BLOCK_SIZE  # sitl.model.propulsion: engine and propeller
+A_ENGINE_BLOCK = (
+    A_GEAR_BLOCK + GEAR_BLOCK_SIZE
+)  # sitl.model.powerplant.propulsion: engine and propeller
 ENGINE_BLOCK_SIZE = 64
 N_AIRCRAFT = A_ENGINE_BLOCK + ENGINE_BLOCK_SIZE

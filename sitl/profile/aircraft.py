@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from sitl.model import layout
-from sitl.model.propulsion import Propulsion
+from sitl.model.powerplant.propulsion import Propulsion
 from sitl.profile.actuators import ActuatorMap
 from sitl.profile.gear import LandingGear
 from sitl.profile.schema import AircraftProfileError, ScalarSection

@@ -5,7 +5,7 @@ A section of a profile is a frozen dataclass whose fields are declared with
 ``number(dimension, default, slot)``: the loader checks the unit against the
 dimension, converts to SI, checks the source names an entry of [sources], and packs
 the value into its slot of the aircraft vector (sitl.model.layout). Each model module
-owns its section (the propulsion section lives in sitl/model/propulsion.py, the landing
+owns its section (the propulsion section lives in sitl/model/powerplant/propulsion.py, the landing
 gear in sitl/profile/gear.py); sitl/profile/aircraft.py composes them.
 """
 

@@ -14,7 +14,7 @@ two are given and two solved, which covers the usual cases:
 The residuals are the body accelerations U', W' and Q' of the pure derivative
 function (no sideslip, no rates, still air); Newton's method with a
 finite-difference Jacobian drives them to zero. A propulsion model with a shaft
-(sitl.model.propulsion: piston engine and propeller) adds its shaft speed as a further
+(sitl.model.powerplant.propulsion: piston engine and propeller) adds its shaft speed as a further
 unknown and X_PROP_SPEED' = 0 as a fourth residual; its power setting (the throttle
 after the lag) is the throttle. ``steady_engine`` settles the shaft of any start
 that is not trimmed.
@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sitl.environment.conditions import Environment
-from sitl.model import dynamics, engine, propulsion
+from sitl.model import dynamics
 from sitl.model.layout import (
     N_CONTROLS,
     U_ELEVATOR,
@@ -38,6 +38,7 @@ from sitl.model.layout import (
     X_U,
     X_W,
 )
+from sitl.model.powerplant import engine, propulsion
 from sitl.model.state import Controls, State
 from sitl.profile.aircraft import AircraftProfile, ModelOptions
 

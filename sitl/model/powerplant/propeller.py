@@ -27,8 +27,8 @@ from typing import Any, Self
 import numpy as np
 
 from sitl.compile.jit import kernel
-from sitl.model.engine import ENGINE_SLOTS, ENGINE_SLOTS_START
 from sitl.model.layout import A_ENGINE_BLOCK, ENGINE_BLOCK_SIZE
+from sitl.model.powerplant.engine import ENGINE_SLOTS, ENGINE_SLOTS_START
 from sitl.profile.schema import AircraftProfileError, ScalarSection, number, parse_number
 
 # Below this shaft speed [rev/s] the advance ratio is taken at this speed: J stays finite

@@ -2,8 +2,9 @@
 
 The ``[propulsion]`` section of a profile chooses the model by what it holds:
 
-* ``[propulsion.engine]`` and ``[propulsion.propeller]``: a piston engine (sitl.model.engine)
-  driving a fixed-pitch propeller (sitl.model.propeller) on one shaft. The shaft speed
+* ``[propulsion.engine]`` and ``[propulsion.propeller]``: a piston engine
+  (sitl.model.powerplant.engine) driving a fixed-pitch propeller
+  (sitl.model.powerplant.propeller) on one shaft. The shaft speed
   omega = X_PROP_SPEED and the power setting s = X_POWER_SETTING are states:
 
       omega' = (Q_engine(s, omega) - Q_propeller(omega)) / I       [rad/s^2]
@@ -31,8 +32,7 @@ import numpy as np
 from sitl.compile.jit import kernel
 from sitl.constants import ISA_SEA_LEVEL_DENSITY_KGPM3
 from sitl.environment import atmosphere
-from sitl.model import engine, layout, propeller
-from sitl.model.engine import PistonEngine
+from sitl.model import layout
 from sitl.model.layout import (
     A_ENGINE_BLOCK,
     A_POWER,
@@ -46,13 +46,15 @@ from sitl.model.layout import (
     X_POWER_SETTING,
     X_PROP_SPEED,
 )
-from sitl.model.propeller import FixedPitchPropeller
+from sitl.model.powerplant import engine, propeller
+from sitl.model.powerplant.engine import PistonEngine
+from sitl.model.powerplant.propeller import FixedPitchPropeller
 from sitl.profile.schema import AircraftProfileError, ScalarSection, number
 
 # Slot 0 of the engine block: which model the aircraft vector holds.
 A_PROPULSION_MODEL = A_ENGINE_BLOCK
 MODEL_THRUST_CURVE = 0.0  # static_thrust [, power]: no states (the book's model)
-MODEL_PISTON_PROPELLER = 1.0  # sitl.model.engine + sitl.model.propeller on a shaft with states
+MODEL_PISTON_PROPELLER = 1.0  # the engine and the propeller on a shaft with states
 
 GAGG_FERRAR_SLOPE = 1.132
 GAGG_FERRAR_OFFSET = 0.132
