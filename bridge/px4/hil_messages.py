@@ -79,25 +79,25 @@ class SensorLatch:
         fresh = 0
         gps: tuple[GpsReading, ...] = ()
         for r in readings:
-            kind = type(r)  # (an identity test a reading: cheaper than isinstance)
-            if kind is AccelReading:
-                self.accel_mps2 = r.specific_force_body_mps2  # type: ignore[attr-defined]
+            # (identity tests of the type: cheaper than isinstance; subclasses below)
+            if type(r) is AccelReading:
+                self.accel_mps2 = r.specific_force_body_mps2
                 fresh |= _ACCEL
-            elif kind is GyroReading:
-                self.gyro_radps = r.angular_rate_body_radps  # type: ignore[attr-defined]
+            elif type(r) is GyroReading:
+                self.gyro_radps = r.angular_rate_body_radps
                 fresh |= _GYRO
-            elif kind is MagReading:
-                self.mag_gauss = r.field_body_gauss  # type: ignore[attr-defined]
+            elif type(r) is MagReading:
+                self.mag_gauss = r.field_body_gauss
                 fresh |= _MAG
-            elif kind is BaroReading:
-                self.pressure_pa = r.pressure_pa  # type: ignore[attr-defined]
-                self.temperature_k = r.temperature_k  # type: ignore[attr-defined]
+            elif type(r) is BaroReading:
+                self.pressure_pa = r.pressure_pa
+                self.temperature_k = r.temperature_k
                 fresh |= _BARO
-            elif kind is AirspeedReading:
-                self.diff_pressure_pa = r.differential_pressure_pa  # type: ignore[attr-defined]
+            elif type(r) is AirspeedReading:
+                self.diff_pressure_pa = r.differential_pressure_pa
                 fresh |= _DIFF_PRESS
-            elif kind is GpsReading:
-                gps += (r,)  # type: ignore[assignment]
+            elif type(r) is GpsReading:
+                gps += (r,)
             else:
                 fresh |= self._subclassed(r)
         self.gps = gps

@@ -236,7 +236,12 @@ class Autopilot:
         self._takeoff_seq = self._landing_seq = None
         self.events.append(AutopilotEvent(time_s, "arm", "armed"))
         self._nav_forced = True
-        if self.mode is Mode.AUTO and self.executor is not None and self._last_position is not None:
+        if (
+            self.mode is Mode.AUTO
+            and self.executor is not None
+            and self.home is not None  # (always, with an executor)
+            and self._last_position is not None
+        ):
             seq = self.executor.current if self.executor.current is not None else 0
             self.executor = self._new_executor(self.home)
             self.executor.set_current(seq, time_s, self._last_position)
@@ -375,6 +380,7 @@ class Autopilot:
             target = self._nav_target
 
         phase: str | None = None
+        guide: GuidanceOutput | None
         takeoff = self._takeoff
         if takeoff is None and target is not None and target.kind is not _LAND:
             # the common case: a target flown by L1 (or the GPS-loss hold) and TECS

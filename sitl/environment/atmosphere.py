@@ -105,9 +105,10 @@ def impact_pressure_pa(true_airspeed_mps: float, temperature_k: float, pressure_
     """Impact pressure q_c [Pa] (pitot minus static), subsonic isentropic flow."""
     gamma = AIR_HEAT_CAPACITY_RATIO
     mach = true_airspeed_mps / speed_of_sound_mps(temperature_k)
-    return pressure_pa * (
+    q_c: float = pressure_pa * (
         (1.0 + 0.5 * (gamma - 1.0) * mach * mach) ** (gamma / (gamma - 1.0)) - 1.0
     )
+    return q_c
 
 
 @kernel

@@ -92,7 +92,8 @@ def lift_coefficient(a: np.ndarray, alpha: float, elevator_rad: float, q_hat: fl
         sin_a = math.sin(alpha)
         flat_plate = 2.0 * math.copysign(1.0, alpha) * sin_a * sin_a * math.cos(alpha)
         linear = (1.0 - sigma) * linear + sigma * flat_plate
-    return linear + a[A_OPT_DAMPING] * a[A_CL_Q] * q_hat
+    c_l: float = linear + a[A_OPT_DAMPING] * a[A_CL_Q] * q_hat
+    return c_l
 
 
 @kernel

@@ -195,7 +195,8 @@ def manifold_ratio(a: np.ndarray, setting: float, omega_radps: float) -> float:
     base = ENGINE_SLOTS_START
     closed = 1.0 - setting
     impedance = a[base + E_AIRBOX_IMPEDANCE] + a[base + E_THROTTLE_IMPEDANCE] * closed * closed
-    return 1.0 / (1.0 + max(omega_radps, 0.0) * impedance)
+    mu: float = 1.0 / (1.0 + max(omega_radps, 0.0) * impedance)
+    return mu
 
 
 @kernel
@@ -227,10 +228,12 @@ def brake_torque_nm(
     )
     pumping = (pressure_pa - manifold) * a[base + E_SWEPT_VOLUME_PER_RAD]
     taper = min(omega / LOSS_TAPER_SPEED_RADPS, 1.0)
-    return indicated - (friction + pumping) * taper
+    torque: float = indicated - (friction + pumping) * taper
+    return torque
 
 
 @kernel
 def power_setting_rate(a: np.ndarray, throttle: float, setting: float) -> float:
     """X_POWER_SETTING' [1/s]: the first-order lag (throttle - setting) / tau."""
-    return (throttle - setting) / a[ENGINE_SLOTS_START + E_THROTTLE_TIME_CONSTANT]
+    rate: float = (throttle - setting) / a[ENGINE_SLOTS_START + E_THROTTLE_TIME_CONSTANT]
+    return rate

@@ -471,7 +471,8 @@ def _point_sink_rate(x: np.ndarray, a: np.ndarray, slot: int) -> float:
     vx = x[X_U] + q * rz - r * ry
     vy = x[X_V] + r * rx - p * rz
     vz = x[X_W] + p * ry - q * rx
-    return c31 * vx + c32 * vy + c33 * vz
+    sink: float = c31 * vx + c32 * vy + c33 * vz
+    return sink
 
 
 @kernel
@@ -675,7 +676,8 @@ def resting_state(
         down = c31 * fx + c32 * fy + c33 * fz + a[A_MASS] * g
         north = c11 * roll_m + c12 * pitch_m + c13 * yaw_m
         east = c21 * roll_m + c22 * pitch_m + c23 * yaw_m
-        return np.array([down, north, east]) / weight_n
+        normalized: np.ndarray = np.array([down, north, east]) / weight_n
+        return normalized
 
     wheels = aircraft.gear.wheels
     stiffness = sum(w.stiffness for w in wheels)

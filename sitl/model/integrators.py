@@ -24,7 +24,8 @@ def euler(
     f: Derivative, x: np.ndarray, u: np.ndarray, a: np.ndarray, e: np.ndarray, dt: float
 ) -> np.ndarray:
     """One forward-Euler step of length dt [s]: x + dt f(x)."""
-    return x + dt * f(x, u, a, e)
+    x_next: np.ndarray = x + dt * f(x, u, a, e)
+    return x_next
 
 
 @kernel
@@ -36,4 +37,5 @@ def rk4(
     k2 = f(x + 0.5 * dt * k1, u, a, e)
     k3 = f(x + 0.5 * dt * k2, u, a, e)
     k4 = f(x + dt * k3, u, a, e)
-    return x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    x_next: np.ndarray = x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    return x_next

@@ -201,12 +201,15 @@ def _lookup(a: np.ndarray, first: int, j: float) -> float:
     n = int(a[base + P_N_POINTS])
     f = (j - a[base + P_J_START]) / a[base + P_J_STEP]
     if f <= 0.0:
-        return a[first]
+        first_value: float = a[first]
+        return first_value
     if f >= n - 1:
-        return a[first + n - 1]
+        last_value: float = a[first + n - 1]
+        return last_value
     i = int(f)
     w = f - i
-    return a[first + i] + w * (a[first + i + 1] - a[first + i])
+    value: float = a[first + i] + w * (a[first + i + 1] - a[first + i])
+    return value
 
 
 @kernel
@@ -238,4 +241,5 @@ def thrust_torque(
 @kernel
 def shaft_inertia(a: np.ndarray) -> float:
     """Inertia of the rotating shaft, propeller and engine [kg m^2]."""
-    return a[PROPELLER_SLOTS_START + P_INERTIA]
+    inertia: float = a[PROPELLER_SLOTS_START + P_INERTIA]
+    return inertia

@@ -177,7 +177,8 @@ def thrust_n(a: np.ndarray, throttle: float, airspeed_mps: float, rho: float) ->
     fraction = throttle ** a[A_THROTTLE_EXPONENT] if throttle > 0.0 else 0.0
     power = a[A_POWER]
     if power <= 0.0:
-        return fraction * a[A_THRUST_STATIC]
+        scaled_static: float = fraction * a[A_THRUST_STATIC]
+        return scaled_static
     sigma = rho / ISA_SEA_LEVEL_DENSITY_KGPM3
     lapse = max(GAGG_FERRAR_SLOPE * sigma - GAGG_FERRAR_OFFSET, 0.0)
     thrust_power = a[A_PROP_EFFICIENCY] * power * lapse  # [W]
@@ -185,7 +186,8 @@ def thrust_n(a: np.ndarray, throttle: float, airspeed_mps: float, rho: float) ->
     if static <= 0.0:
         return 0.0
     v1 = thrust_power / static
-    return fraction * thrust_power / math.sqrt(airspeed_mps * airspeed_mps + v1 * v1)
+    thrust: float = fraction * thrust_power / math.sqrt(airspeed_mps * airspeed_mps + v1 * v1)
+    return thrust
 
 
 @kernel

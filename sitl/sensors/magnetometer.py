@@ -136,7 +136,7 @@ class Magnetometer(Sensor[MagReading]):
         """The true field in body FRD [G] (one compiled call for the rotation)."""
         n, e, d = self.field_ned_gauss(truth.lat_deg, truth.lon_deg, truth.alt_msl_m)
         q0, q1, q2, q3 = truth.quaternion
-        return ned_to_body(q0, q1, q2, q3, n, e, d)  # type: ignore[no-any-return]
+        return ned_to_body(q0, q1, q2, q3, n, e, d)
 
     def _measure(self, truth: Truth, time_s: float, effects: FaultEffects) -> MagReading:
         """The NED field rotated into the body, plus its errors."""

@@ -36,13 +36,16 @@ from bisect import bisect_right
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from enum import Enum
-from typing import Any, Generic, TypeVar
+from typing import TYPE_CHECKING, Any, Generic, TypeVar
 
 import numpy as np
 
 from sitl.compile.jit import kernel
-from sitl.frozen import reading_factory  # noqa: F401  (sitl.sensors' readings use it from here)
+from sitl.frozen import reading_factory as reading_factory  # sitl.sensors' readings use it
 from sitl.model.truth import Truth
+
+if TYPE_CHECKING:
+    from _typeshed import DataclassInstance
 
 # Samples drawn per refill of a channel: 1 s of a 250 Hz IMU, 26 s of a 10 Hz GPS.
 # A refill costs ~0.15 us per sample of 3 components (the normals and the Python list),
@@ -239,15 +242,18 @@ class NoiseChannel:
     def bias_state(self) -> np.ndarray:
         """Constant bias plus bias process at the last sample taken [u]."""
         if self._k == 0:
-            return self.constant_bias + self._state
-        return self._bias[self._k - 1].copy()
+            initial: np.ndarray = self.constant_bias + self._state
+            return initial
+        last: np.ndarray = self._bias[self._k - 1].copy()
+        return last
 
     @property
     def stationary_bias_sigma(self) -> np.ndarray:
         """Std of the bias process in the long run [u] (inf for a random walk)."""
         if self.phi == 1.0:
             return np.where(self.walk_q > 0.0, math.inf, 0.0)
-        return self.walk_q / math.sqrt(1.0 - self.phi * self.phi)
+        sigma: np.ndarray = self.walk_q / math.sqrt(1.0 - self.phi * self.phi)
+        return sigma
 
     def _refill(self) -> None:
         """Draw the next chunk of white noise and bias process."""
@@ -453,7 +459,7 @@ class FaultEffects:
 
 NO_FAULTS = FaultEffects()
 
-R = TypeVar("R")
+R = TypeVar("R", bound="DataclassInstance")  # a reading: a dataclass with a time_s field
 
 
 BASIC_FAULTS = frozenset({FaultKind.STUCK, FaultKind.BIAS, FaultKind.NOISE, FaultKind.DROPOUT})
@@ -611,8 +617,7 @@ class Sensor(Generic[R]):
 
     def _restamp(self, reading: R, time_s: float) -> R:
         """``reading`` (a dataclass) with the time stamp ``time_s``."""
-        restamped: Any = replace(reading, time_s=time_s)  # type: ignore[type-var]
-        return restamped
+        return replace(reading, time_s=time_s)
 
     def _measure(self, truth: Truth, time_s: float, effects: FaultEffects) -> R:
         """The reading stamped ``time_s`` of ``truth`` under ``effects``."""

@@ -110,7 +110,8 @@ def steady_shaft_speed_radps(x: np.ndarray, u: np.ndarray, a: np.ndarray, e: np.
                     below = middle
                 else:
                     above = middle
-            return 0.5 * (above + below)
+            omega_radps: float = 0.5 * (above + below)
+            return omega_radps
         above = below
     return 0.0
 

@@ -35,7 +35,7 @@ bit those of the readable helpers ``_clip`` and ``_integrate``
 """
 
 import math
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -296,7 +296,7 @@ def fused_params(params: AutopilotParams) -> np.ndarray:
     return np.array([float(getattr(params, name)) for name in FUSED_PARAMS])
 
 
-_packed: list = [None, None]  # (the params last packed, their array): one entry
+_packed: list[Any] = [None, None]  # (the params last packed, their array): one entry
 
 
 def packed_params(params: AutopilotParams) -> np.ndarray:
@@ -304,7 +304,8 @@ def packed_params(params: AutopilotParams) -> np.ndarray:
     if _packed[0] is not params:
         _packed[1] = fused_params(params)
         _packed[0] = params
-    return _packed[1]
+    packed: np.ndarray = _packed[1]
+    return packed
 
 
 def _turn_terms(estimate: Estimate) -> tuple[float, float, float, float]:
@@ -345,7 +346,7 @@ def tecs_step(
         -estimate.velocity_ned_mps[2],
         estimate.pitch_rad,
         throttle_integrator,
-        pitch_integrator if started else 0.0,
+        0.0 if pitch_integrator is None else pitch_integrator,
         started,
         airspeed if v_f is None else v_f,
         v_rate,
@@ -420,7 +421,7 @@ def tecs_attitude_step(
         pitch,
         rates,
         throttle_integrator,
-        pitch_integrator if started else 0.0,
+        0.0 if pitch_integrator is None else pitch_integrator,
         started,
         airspeed if v_f is None else v_f,
         v_rate,

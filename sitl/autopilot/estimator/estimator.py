@@ -61,6 +61,7 @@ from datetime import date
 from typing import Any, NamedTuple
 
 import numpy as np
+import numpy.typing as npt
 
 from sitl import frames
 from sitl.compile.jit import kernel
@@ -329,7 +330,8 @@ def pressure_altitude_m(pressure_pa: float) -> float:
         / ISA_TROPOSPHERE_LAPSE_KPM
         * ((pressure_pa / ISA_SEA_LEVEL_PRESSURE_PA) ** exponent - 1.0)
     )
-    return ISA_EARTH_RADIUS_M * geopotential / (ISA_EARTH_RADIUS_M - geopotential)
+    altitude_m: float = ISA_EARTH_RADIUS_M * geopotential / (ISA_EARTH_RADIUS_M - geopotential)
+    return altitude_m
 
 
 # (the same arithmetic compiled, for the barometer handler's kernel)
@@ -405,7 +407,7 @@ class _Axis:
 
     __slots__ = ("_i", "_nav", "k1", "k2", "k3")
 
-    def __init__(self, nav: np.ndarray, index: int, time_constant_s: float) -> None:
+    def __init__(self, nav: npt.NDArray[np.float64], index: int, time_constant_s: float) -> None:
         self._nav = nav
         self._i = index
         self.k1 = 3.0 / time_constant_s
@@ -555,12 +557,12 @@ class Estimator:
             if time_s > self._time:
                 self._time = time_s
             kind = type(reading)
-            if kind is AccelReading:  # (``_on_accel`` inlined)
+            if type(reading) is AccelReading:  # (``_on_accel`` inlined)
                 self._accel = reading.specific_force_body_mps2
                 if not self._aligned and self._mag is not None:
                     self._align()
                 continue
-            if kind is MagReading:  # (``_on_mag`` inlined)
+            if type(reading) is MagReading:  # (``_on_mag`` inlined)
                 self._mag = reading.field_body_gauss
                 if not self._aligned and self._accel is not None:
                     self._align()

@@ -44,6 +44,7 @@ from sitl.model.outputs import O_ALPHA
 from sitl.model.state import Controls
 from sitl.model.truth import Truth
 from sitl.profile.aircraft import AircraftProfile
+from sitl.sensors import Reading
 from sitl.sim.simulation import CrashError, NonFiniteStateError
 from sitl.sim.trim import trim
 from sitl.sim.world import Event, World, WorldConfig
@@ -213,7 +214,7 @@ def summarize(
         )
         for seq, rows in legs.items()
     )
-    tracked = np.concatenate([rows[:, C_XTRACK_TRUE] for rows in legs.values()] or [[]])
+    tracked = np.concatenate([rows[:, C_XTRACK_TRUE] for rows in legs.values()] or [np.zeros(0)])
     active = log[log[:, C_ACTIVE] == 1.0]
     start = active[0, C_T] if len(active) else math.inf
     held = window[(window[:, C_ACTIVE] == 1.0) & (window[:, C_T] >= start + hold_from_s)]
@@ -438,7 +439,7 @@ class FlightLoop:
         self.active = False
         self.error: str | None = None
         self.steps = 0
-        self.readings: list = []
+        self.readings: list[Reading] = []
         self._home_ll = (self.home.lat_deg, self.home.lon_deg)
         self.estimate: Estimate = Estimate.from_truth(self.truth, self._home_ll)
         self._log = array("d")  # the rows, flat (8 bytes a number; C_* columns a row)
