@@ -18,6 +18,7 @@ table is unchanged then.
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, fields, replace
+from typing import Any
 
 from sitl.autopilot.params import AutopilotParams
 from sitl.sim.faults import ScheduledFault
@@ -251,7 +252,8 @@ class ParamTable:
         else:
             si = value / spec.scale
         try:
-            params = replace(self.params, **{spec.field: si})
+            changes: dict[str, Any] = {spec.field: si}
+            params = replace(self.params, **changes)
         except ValueError as exc:
             raise ValueError(f"{name}: {value:g} refused: {exc}") from None
         self.params = params

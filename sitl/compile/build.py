@@ -230,7 +230,7 @@ def unpickle_once() -> Iterator[None]:
     """
     from numba.core import cgutils, pythonapi
 
-    original = pythonapi.PythonAPI.unserialize
+    original: Callable[[Any, Any], Any] = pythonapi.PythonAPI.unserialize
 
     def unserialize_once(self: Any, structptr: Any) -> Any:
         cache = cgutils.add_global_variable(self.module, self.pyobj, "sitl_unpickled")
@@ -243,11 +243,12 @@ def unpickle_once() -> Iterator[None]:
         self.incref(value)  # Py_IncRef: NULL (a failed unpickle) passes through
         return value
 
-    pythonapi.PythonAPI.unserialize = unserialize_once
+    # (a patch of numba's method for the compile, undone after it)
+    pythonapi.PythonAPI.unserialize = unserialize_once  # type: ignore[method-assign]
     try:
         yield
     finally:
-        pythonapi.PythonAPI.unserialize = original
+        pythonapi.PythonAPI.unserialize = original  # type: ignore[method-assign]
 
 
 def compile_module(
@@ -271,7 +272,7 @@ def compile_module(
             cc.compile()
         sidecar = output_dir / f"{module_name}.json"
         sidecar.write_text(json.dumps(manifest(build, import_errors or {}), indent=1) + "\n")
-        final = output_dir / cc.output_file
+        final: Path = output_dir / cc.output_file
         os.replace(staging / cc.output_file, final)
     finally:
         shutil.rmtree(staging, ignore_errors=True)

@@ -212,7 +212,8 @@ if MODE == MODE_JIT:
     import numba
 
     if not os.environ.get("NUMBA_CACHE_DIR"):
-        numba.config.CACHE_DIR = str(_cache_dir())
+        # (numba.config makes its options at import, from the environment: unseen by mypy)
+        numba.config.CACHE_DIR = str(_cache_dir())  # type: ignore[attr-defined]
 
 
 def kernel(function: F) -> F:
@@ -243,5 +244,5 @@ def describe() -> str:
     if MODE == MODE_JIT:
         failed = AOT_DIR / BUILD_FAILED_MARKER
         why = f" ({failed.read_text().strip()})" if failed.is_file() else ""
-        return f"kernels: numba JIT, cache {numba.config.CACHE_DIR}{why}"
+        return f"kernels: numba JIT, cache {numba.config.CACHE_DIR}{why}"  # type: ignore[attr-defined]
     return "kernels: plain Python (NUMBA_DISABLE_JIT=1)"

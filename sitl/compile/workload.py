@@ -153,7 +153,7 @@ def _simulate(**arguments: object) -> None:
     """
     from sitl.sim.openloop import SimulateRequest, simulate
 
-    options = {
+    options: dict[str, object] = {
         "dt": None,
         "integrator": "rk4",
         "no_damping": False,

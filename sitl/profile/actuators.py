@@ -144,7 +144,7 @@ def _channel(where: str, entry: Any) -> Channel:
     if isinstance(index, bool) or not isinstance(index, int) or not 0 <= index < N_CHANNELS:
         raise AircraftProfileError(f"{where}.index: must be an integer in [0, {N_CHANNELS})")
     try:
-        function = ActuatorFunction(entry.get("function"))
+        function = ActuatorFunction(entry.get("function", ""))
     except ValueError:
         names = ", ".join(f.value for f in ActuatorFunction)
         raise AircraftProfileError(f"{where}.function: must be one of {names}") from None

@@ -136,7 +136,8 @@ class ModelOptions:
     damping: bool = True  # the k_P, k_Q, k_R feedback and the rate derivatives
 
 
-_SECTIONS: dict[str, type] = {
+# (each with ``optional`` and ``from_table``)
+_SECTIONS: dict[str, type[ScalarSection | Propulsion | ActuatorMap]] = {
     "geometry": Geometry,
     "mass": MassProperties,
     "aerodynamics": Aerodynamics,

@@ -11,8 +11,9 @@ import csv
 import math
 import sys
 from dataclasses import dataclass, field, fields, replace
-from typing import IO
+from typing import IO, TYPE_CHECKING
 
+import numpy as np
 from rich.console import Console
 from rich.markup import escape
 from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
@@ -49,6 +50,9 @@ from sitl.sim.simulation import (
 )
 from sitl.sim.trim import steady_engine, trim
 from sitl.sim.world import World, WorldConfig
+
+if TYPE_CHECKING:
+    import _csv
 
 CSV_HEADER = (
     "t_s",
@@ -284,7 +288,7 @@ def _fly(
     request: SimulateRequest,
     world: World,
     controls: Controls,
-    writer: "csv._writer | None",
+    writer: "_csv.Writer | None",
     sensor_writer: SensorCsvWriter | None,
 ) -> tuple[Controls, RuntimeError | None]:
     """Step through the run; returns the last controls and how it ended early, if it did."""
@@ -376,7 +380,7 @@ def _summary(
     request: SimulateRequest,
     sim: Simulation,
     start: State,
-    start_outputs: "list[float]",
+    start_outputs: np.ndarray,
     out: IO[str],
 ) -> None:
     """A short table: where the run started and ended."""

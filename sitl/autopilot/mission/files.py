@@ -270,7 +270,7 @@ class _RawItem:
     params: tuple[float, float, float, float, float, float, float]
 
 
-def _raw_items(mission: MissionFile, path: str | os.PathLike[str]) -> Iterator[_RawItem]:
+def _raw_items(mission: MissionFile, path: str | os.PathLike[str] | None) -> Iterator[_RawItem]:
     """The items for writing: checked, DO_JUMP targets as file sequence numbers."""
     count = len(mission.items)
     for index, item in enumerate(mission.items):
@@ -313,7 +313,7 @@ def _raw_items(mission: MissionFile, path: str | os.PathLike[str]) -> Iterator[_
         yield _RawItem(frame, int(item.command), params)
 
 
-def _check_home(home: Home | None, path: str | os.PathLike[str]) -> None:
+def _check_home(home: Home | None, path: str | os.PathLike[str] | None) -> None:
     if home is None:
         return
     if not all(math.isfinite(v) for v in home):
