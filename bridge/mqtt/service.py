@@ -150,9 +150,9 @@ class MqttService:
             payload = mqtt_telemetry.event(t, "autopilot", e.kind, e.message, e.seq, e.numbers)
             self._send(mqtt_telemetry.EVENTS, payload, mqtt_telemetry.EVENTS_QOS)
             new += 1
-        for e in world_events[self._world_seen :]:
-            t = round(e.time_s, TIME_DECIMALS)
-            payload = mqtt_telemetry.event(t, "world", e.kind, e.message, None, e.numbers)
+        for w in world_events[self._world_seen :]:
+            t = round(w.time_s, TIME_DECIMALS)
+            payload = mqtt_telemetry.event(t, "world", w.kind, w.message, None, w.numbers)
             self._send(mqtt_telemetry.EVENTS, payload, mqtt_telemetry.EVENTS_QOS)
             new += 1
         self._autopilot_seen = len(events)

@@ -365,6 +365,7 @@ class TlogRecorder:
 
     def _record_mission(self, loop: FlightLoop) -> None:
         pilot = loop.autopilot
+        assert pilot.home is not None  # (a FlightLoop's autopilot has a home from the start)
         self._mission = pilot.mission_items
         data = {
             "t_s": loop.time_s,

@@ -154,8 +154,8 @@ class FlightProgress:
             self._say(f"t {event.time_s:7.1f} s: {event.message}")
         self._events_seen = len(events)
         world_events = loop.world.events
-        for event in world_events[self._world_events_seen :]:
-            self._say(f"t {event.time_s:7.1f} s: {event.message}")
+        for world_event in world_events[self._world_events_seen :]:
+            self._say(f"t {world_event.time_s:7.1f} s: {world_event.message}")
         self._world_events_seen = len(world_events)
 
 

@@ -157,7 +157,7 @@ def decode_px4(main: int, sub: int) -> Mode | None:
     return MODE_OF_PX4.get((main, sub if main == PX4_MAIN_AUTO else 0))
 
 
-def decode_mode(identity: Identity, base: int, custom: float, sub: float = 0.0) -> Mode | None:
+def decode_mode(identity: Identity, base: float, custom: float, sub: float = 0.0) -> Mode | None:
     """The Mode asked by DO_SET_MODE (p1 base, p2 custom, p3 sub) or SET_MODE (no sub).
 
     With the custom flag: the PX4 identity reads PX4 main/sub modes; the others read

@@ -444,9 +444,9 @@ class MavlinkVehicle:
                 self.text(severity, event.message)
         self._events_seen = len(events)
         world_events = loop.world.events
-        for event in world_events[self._world_events_seen :]:
-            severity = SEVERITY.get(event.kind, M.MAV_SEVERITY_NOTICE)
-            self.text(severity, event.message)
+        for world_event in world_events[self._world_events_seen :]:
+            severity = SEVERITY.get(world_event.kind, M.MAV_SEVERITY_NOTICE)
+            self.text(severity, world_event.message)
         self._world_events_seen = len(world_events)
 
     def text(self, severity: int, text: str) -> None:
