@@ -89,7 +89,7 @@ class Recording:
     # (us since epoch, frame) the vehicle sent: every frame of the system of the first
     # HEARTBEAT that is not a ground station's (the simulator's component aside)
     vehicle_frames: list[tuple[int, bytes]]
-    message_counts: Counter = field(default_factory=Counter)  # by type, every source
+    message_counts: Counter[str] = field(default_factory=Counter)  # by type, every source
     texts: list[tuple[float, str]] = field(default_factory=list)  # other STATUSTEXTs
     bad_frames: int = 0
     mission_items: list[Any] = field(default_factory=list)  # MISSION_ITEM_INT frames seen
@@ -170,7 +170,7 @@ def load_recording(path: str | Path) -> Recording:
     parser = mavlink.MAVLink(None)
     parser.robust_parsing = True
     assembler = TextAssembler()
-    counts: Counter = Counter()
+    counts: Counter[str] = Counter()
     control_t: list[int] = []
     control_v: list[tuple[float, ...]] = []
     hsq: list[Any] = []
