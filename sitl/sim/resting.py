@@ -75,7 +75,10 @@ def resting_state(
         g = navigator.gravity_mps2(int(e[E_EARTH]), lat, z[0])
         _, _, force_down = frames.body_to_ned(c, fx, fy, fz)
         moment_north, moment_east, _ = frames.body_to_ned(c, roll_m, pitch_m, yaw_m)
-        return np.array([force_down + a[A_MASS] * g, moment_north, moment_east]) / weight_n
+        residuals: np.ndarray = (
+            np.array([force_down + a[A_MASS] * g, moment_north, moment_east]) / weight_n
+        )
+        return residuals
 
     wheels = aircraft.gear.wheels
     stiffness = sum(w.stiffness for w in wheels)

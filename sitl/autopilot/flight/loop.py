@@ -43,6 +43,7 @@ from sitl.autopilot.params import AutopilotParams, params_for
 from sitl.model.outputs import O_ALPHA
 from sitl.model.state import Controls
 from sitl.model.truth import Truth
+from sitl.sensors import Reading
 from sitl.sim.simulation import CrashError, NonFiniteStateError
 from sitl.sim.world import Event, World, WorldConfig
 
@@ -182,7 +183,7 @@ class FlightLoop:
         self.active = False
         self.error: str | None = None
         self.steps = 0
-        self.readings: list = []
+        self.readings: list[Reading] = []
         self._home_ll = (self.home.lat_deg, self.home.lon_deg)
         self.estimate: Estimate = Estimate.from_truth(self.truth, self._home_ll)
         self._log = array("d")  # the rows, flat (8 bytes a number; C_* columns a row)

@@ -137,7 +137,7 @@ def summarize(
         )
         for seq, rows in legs.items()
     )
-    tracked = np.concatenate([rows[:, C_XTRACK_TRUE] for rows in legs.values()] or [[]])
+    tracked = np.concatenate([rows[:, C_XTRACK_TRUE] for rows in legs.values()] or [np.zeros(0)])
     active = log[log[:, C_ACTIVE] == 1.0]
     start = active[0, C_T] if len(active) else math.inf
     held = window[(window[:, C_ACTIVE] == 1.0) & (window[:, C_T] >= start + hold_from_s)]

@@ -295,7 +295,7 @@ class RawItem:
     params: tuple[float, float, float, float, float, float, float]
 
 
-def raw_items(mission: MissionFile, path: str | os.PathLike[str]) -> Iterator[RawItem]:
+def raw_items(mission: MissionFile, path: str | os.PathLike[str] | None) -> Iterator[RawItem]:
     """The items for writing: checked, DO_JUMP targets as file sequence numbers."""
     count = len(mission.items)
     for index, item in enumerate(mission.items):
@@ -338,7 +338,7 @@ def raw_items(mission: MissionFile, path: str | os.PathLike[str]) -> Iterator[Ra
         yield RawItem(frame, int(item.command), params)
 
 
-def check_home(home: Home | None, path: str | os.PathLike[str]) -> None:
+def check_home(home: Home | None, path: str | os.PathLike[str] | None) -> None:
     if home is None:
         return
     if not all(math.isfinite(v) for v in home):
