@@ -38,12 +38,12 @@ from bench_physics import jsbsim_cruise
 from rich.console import Console
 from rich.table import Table
 
-from sitl.autopilot.control.guidance import LocalFrame
 from sitl.autopilot.flight.loop import FlightResult, fly_mission, trimmed_air_start
 from sitl.autopilot.mission.executor import MissionItem
 from sitl.autopilot.mission.files import load_mission
 from sitl.autopilot.params import params_for
 from sitl.compile import jit
+from sitl.geodesy import LocalFrame
 from sitl.model.state import Controls
 from sitl.profile.aircraft import load_aircraft
 from sitl.sim.simulation import SITL_DT_S

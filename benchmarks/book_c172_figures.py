@@ -87,9 +87,9 @@ def fly_level(profile: str, speed_cmd_mps: float, progress: Progress) -> np.ndar
 
     Rows: time [s], altitude above home [m], TAS [m/s] (truth, 1 Hz).
     """
-    from sitl.autopilot.control.guidance import LocalFrame
     from sitl.autopilot.flight.loop import C_ALT, C_T, C_TAS, fly_mission
     from sitl.autopilot.mission.executor import Command, MissionItem
+    from sitl.geodesy import LocalFrame
 
     aircraft = load_aircraft(profile)
     home = LocalFrame(35.0844, -106.6504, ALBUQUERQUE_CIRCUIT_MSL_M - 1000.0)
@@ -127,9 +127,9 @@ def fly_runway(progress: Progress) -> tuple[list, list]:
     """
     from dataclasses import replace
 
-    from sitl.autopilot.control.guidance import LocalFrame
     from sitl.autopilot.flight.loop import FlightLoop
     from sitl.autopilot.mission.files import load_mission
+    from sitl.geodesy import LocalFrame
     from sitl.model import ground
     from sitl.model.state import Controls
     from sitl.sim.trim import steady_engine

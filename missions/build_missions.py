@@ -13,9 +13,9 @@ import math
 import sys
 from pathlib import Path
 
-from sitl.autopilot.control.guidance import LocalFrame
 from sitl.autopilot.mission.executor import Command, MissionItem
 from sitl.autopilot.mission.files import MissionFile, write_plan, write_waypoints
+from sitl.geodesy import LocalFrame
 
 DEG_DIGITS = 7  # 1e-7 deg: about 1.1 cm of latitude
 

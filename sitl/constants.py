@@ -39,6 +39,8 @@ ISA_SEA_LEVEL_DENSITY_KGPM3 = 1.225
 ISA_GAS_CONSTANT_JPKGK = 8314.32 / 28.9644  # R* / M0 (US76 table 2 and eq. 1)
 ISA_EARTH_RADIUS_M = 6_356_766.0  # r0, for geopotential altitude (US76 eq. 18)
 AIR_HEAT_CAPACITY_RATIO = 1.4  # gamma of dry air (US76 eq. 50)
+# Troposphere temperature lapse rate [K/m'] (per geopotential metre): ISA 1976 / ICAO Doc 7488.
+ISA_TROPOSPHERE_LAPSE_KPM = -0.0065
 
 DEG = math.pi / 180.0  # one degree in radians
 KNOT_MPS = 1852.0 / 3600.0  # one international knot in m/s

@@ -9,11 +9,11 @@ of it, RK4 at 250 Hz, light turbulence, seed 3; the test's recorder sees every s
 from dataclasses import replace
 
 from bridge.recording.recorder import TlogRecorder
-from sitl.autopilot.control.guidance import LocalFrame
 from sitl.autopilot.flight.loop import FlightLoop
 from sitl.autopilot.mission.executor import MissionItem
 from sitl.environment.conditions import Environment
 from sitl.environment.wind import SteadyWind
+from sitl.geodesy import LocalFrame
 from sitl.profile.aircraft import load_aircraft
 from sitl.sim.trim import trim
 from sitl.sim.world import WorldConfig

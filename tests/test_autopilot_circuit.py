@@ -13,11 +13,11 @@ import numpy as np
 import pytest
 
 from sitl.autopilot.autopilot import Autopilot, Mode
-from sitl.autopilot.control.guidance import LocalFrame
 from sitl.autopilot.estimator.estimator import Estimate
 from sitl.autopilot.mission.executor import Command, MissionItem
 from sitl.autopilot.params import C172_PARAMS
 from sitl.environment.conditions import Environment
+from sitl.geodesy import LocalFrame
 from sitl.model.outputs import O_ALPHA
 from sitl.profile.aircraft import load_aircraft
 from sitl.sim.simulation import SITL_DT_S

@@ -16,7 +16,6 @@ import numpy as np
 import pytest
 
 from sitl.autopilot.autopilot import Mode
-from sitl.autopilot.control.guidance import LocalFrame
 from sitl.autopilot.estimator.estimator import Estimate
 from sitl.autopilot.failsafe import GPS_SETTLE_S, FailsafeContext, Failsafes
 from sitl.autopilot.flight.loop import (
@@ -32,6 +31,7 @@ from sitl.autopilot.flight.loop import (
 from sitl.autopilot.mission.executor import MissionItem, NavPosition
 from sitl.autopilot.params import C172_PARAMS, AutopilotParams
 from sitl.environment.conditions import Environment
+from sitl.geodesy import LocalFrame
 from sitl.profile.aircraft import load_aircraft
 from sitl.sim.faults import ScheduledFault
 from sitl.sim.trim import trim

@@ -6,7 +6,8 @@ import random
 import pytest
 
 from sitl.autopilot.control import guidance as g
-from sitl.autopilot.control.guidance import LocalFrame, l1_distance_m, l1_gain, l1_leg, l1_loiter
+from sitl.autopilot.control.guidance import l1_distance_m, l1_gain, l1_leg, l1_loiter
+from sitl.geodesy import LocalFrame
 
 PERIOD_S, DAMPING = 17.0, 0.75
 V = 50.0

@@ -7,7 +7,6 @@ import pytest
 from test_autopilot_control import estimate
 
 from sitl.autopilot.autopilot import Autopilot, Mode
-from sitl.autopilot.control.guidance import LocalFrame
 from sitl.autopilot.mission.executor import (
     Command,
     MissionExecutor,
@@ -16,6 +15,7 @@ from sitl.autopilot.mission.executor import (
     NavPosition,
 )
 from sitl.autopilot.params import C172_PARAMS
+from sitl.geodesy import LocalFrame
 
 HOME = LocalFrame(35.0, -106.0, 1600.0)
 

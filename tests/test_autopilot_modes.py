@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from sitl.autopilot.autopilot import Autopilot, Mode, PilotInput
-from sitl.autopilot.control.guidance import LocalFrame
 from sitl.autopilot.estimator.estimator import Estimate
 from sitl.autopilot.params import C172_PARAMS
 from sitl.environment.conditions import Environment
+from sitl.geodesy import LocalFrame
 from sitl.profile.aircraft import load_aircraft
 from sitl.sim.simulation import SITL_DT_S
 from sitl.sim.trim import trim

@@ -78,7 +78,6 @@ from bridge.px4.autopilot_client import ClientConfig, HilAutopilot, HilStep, cir
 from bridge.px4.hil_decode import gps_reading, hil_state, sensor_readings
 from bridge.px4.hil_messages import SensorLatch, hil_gps, hil_sensor, hil_state_quaternion
 from bridge.px4.run import HOME_ELEVATION_M, HOME_LAT_DEG, HOME_LON_DEG, FlyRequest, build_world
-from sitl.autopilot.control.guidance import LocalFrame
 from sitl.autopilot.flight.loop import (
     C_ALT,
     C_EAST,
@@ -89,6 +88,7 @@ from sitl.autopilot.flight.loop import (
 )
 from sitl.autopilot.mission.files import MissionFile, load_mission, save_mission
 from sitl.autopilot.params import params_for
+from sitl.geodesy import LocalFrame
 from sitl.profile.actuators import controls_from_channels
 from sitl.profile.aircraft import load_aircraft
 from sitl.sensors import GpsReading

@@ -14,7 +14,6 @@ import numpy as np
 import pytest
 
 from sitl.autopilot.autopilot import Mode
-from sitl.autopilot.control.guidance import LocalFrame
 from sitl.autopilot.flight.loop import (
     C_ALPHA,
     C_ALT,
@@ -40,6 +39,7 @@ from sitl.constants import STANDARD_GRAVITY_MPS2
 from sitl.environment import atmosphere
 from sitl.environment.conditions import Environment
 from sitl.environment.wind import SteadyWind
+from sitl.geodesy import LocalFrame
 from sitl.profile.aircraft import load_aircraft
 from sitl.sim.trim import TrimError, trim
 from sitl.sim.world import WorldConfig

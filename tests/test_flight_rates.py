@@ -13,12 +13,12 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from sitl.autopilot.control.guidance import LocalFrame
 from sitl.autopilot.flight.loop import C_AILERON, C_T, FlightLoop, steps_per_update
 from sitl.autopilot.mission.executor import MissionItem
 from sitl.autopilot.param_table import ParamTable
 from sitl.autopilot.params import C172_PARAMS
 from sitl.environment.conditions import Environment
+from sitl.geodesy import LocalFrame
 from sitl.model.state import Controls
 from sitl.profile.aircraft import load_aircraft
 from sitl.sensors import AccelReading, GyroReading, SensorSuiteConfig

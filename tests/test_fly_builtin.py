@@ -40,10 +40,10 @@ from bridge.run.summary import (
     distance_flown_m,
     expected_items,
 )
-from sitl.autopilot.control.guidance import LocalFrame
 from sitl.autopilot.flight.loop import C_EAST, C_NORTH, LOG_COLUMNS
 from sitl.autopilot.mission.executor import Command, MissionItem
 from sitl.autopilot.mission.files import MissionFile, save_mission
+from sitl.geodesy import LocalFrame
 from sitl.model.state import Controls
 from sitl.profile.aircraft import load_aircraft
 

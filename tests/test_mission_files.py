@@ -17,7 +17,6 @@ from pathlib import Path
 import pytest
 from pymavlink import mavutil, mavwp
 
-from sitl.autopilot.control.guidance import LocalFrame
 from sitl.autopilot.mission.executor import Command, MissionItem
 from sitl.autopilot.mission.files import (
     MissionFile,
@@ -35,6 +34,7 @@ from sitl.autopilot.mission.files import (
     write_plan,
     write_waypoints,
 )
+from sitl.geodesy import LocalFrame
 
 MISSIONS = Path(__file__).resolve().parent.parent / "missions"
 HOME = (35.0844, -106.6504, 1632.0)

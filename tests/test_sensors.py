@@ -10,6 +10,7 @@ import pytest
 from sitl import frames
 from sitl.constants import DEG, STANDARD_GRAVITY_MPS2, WGS84_SEMI_MAJOR_AXIS_M
 from sitl.environment import atmosphere
+from sitl.geodesy import ned_offset_to_geodetic
 from sitl.model.truth import Truth
 from sitl.sensors import (
     Accelerometer,
@@ -39,7 +40,6 @@ from sitl.sensors import (
     SensorSuiteConfig,
     load_sensor_config,
 )
-from sitl.sensors.gps import ned_offset_to_geodetic
 from sitl.sensors.noise import DelayLine, stream_seed
 
 DT_S = 0.004  # the physics step of PX4 lockstep (250 Hz)

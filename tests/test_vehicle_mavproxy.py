@@ -40,9 +40,9 @@ from clients.mavproxy_process import MAVPROXY, MAVPROXY_EXIT_STATUS, MavProxy
 from clients.vehicle_process import SitlVehicle, free_udp_port
 
 from bridge.run.builtin import HOME_ELEVATION_M, HOME_HEADING_DEG, HOME_LAT_DEG, HOME_LON_DEG
-from sitl.autopilot.control.guidance import LocalFrame
 from sitl.autopilot.mission.executor import Command, MissionItem
 from sitl.autopilot.mission.files import MissionFile, save_mission
+from sitl.geodesy import LocalFrame
 
 pytestmark = pytest.mark.skipif(MAVPROXY is None, reason="pip install MAVProxy (the test extra)")
 

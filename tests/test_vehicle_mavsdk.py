@@ -28,7 +28,7 @@ from clients.line_process import LineProcess
 from clients.vehicle_process import START_TIMEOUT_S, SitlVehicle, free_udp_port
 
 from bridge.run.builtin import HOME_ELEVATION_M, HOME_HEADING_DEG, HOME_LAT_DEG, HOME_LON_DEG
-from sitl.autopilot.control.guidance import LocalFrame
+from sitl.geodesy import LocalFrame
 
 pytest.importorskip("mavsdk.asyncio", reason="pip install mavsdk (the test extra)")
 

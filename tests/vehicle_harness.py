@@ -20,11 +20,11 @@ from pymavlink import mavutil
 from bridge.mavlink.signing import SigningConfig
 from bridge.vehicle.vehicle import MavlinkVehicle
 from sitl.autopilot.autopilot import Mode
-from sitl.autopilot.control.guidance import LocalFrame
 from sitl.autopilot.flight.loop import FlightLoop
 from sitl.autopilot.mission.executor import MissionItem
 from sitl.autopilot.params import params_for
 from sitl.environment.conditions import Environment
+from sitl.geodesy import LocalFrame
 from sitl.profile.aircraft import load_aircraft
 from sitl.sensors import SensorSuiteConfig
 from sitl.sim.openloop import SimulateRequest, initial_condition

@@ -93,9 +93,9 @@ def run(args: argparse.Namespace) -> int:
         summary_line,
         write_outputs,
     )
-    from sitl.autopilot.control.guidance import LocalFrame
     from sitl.autopilot.mission.files import load_mission
     from sitl.autopilot.params import params_for
+    from sitl.geodesy import LocalFrame
     from sitl.profile.aircraft import load_aircraft
 
     host, port = parse_connect(args.connect)

@@ -63,7 +63,6 @@ from bridge.px4.hil_decode import (
     sensor_readings,
 )
 from sitl.autopilot.autopilot import Autopilot, Mode
-from sitl.autopilot.control.guidance import LocalFrame
 from sitl.autopilot.estimator.estimator import Estimate, Estimator
 from sitl.autopilot.flight.loop import (
     DEFAULT_SETTLE_S,
@@ -74,6 +73,7 @@ from sitl.autopilot.flight.loop import (
 )
 from sitl.autopilot.mission.executor import MissionItem
 from sitl.autopilot.params import AutopilotParams, params_for
+from sitl.geodesy import LocalFrame
 from sitl.model.state import Controls
 from sitl.profile.actuators import N_CHANNELS, channels_from_controls
 from sitl.profile.aircraft import AircraftProfile

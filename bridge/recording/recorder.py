@@ -90,9 +90,9 @@ from bridge.recording.format import (
     time_us,
 )
 from bridge.recording.tlog import MAVLINK2_MAGIC, TlogWriter, mavlink_crc
-from sitl.autopilot.control.guidance import LocalFrame
 from sitl.autopilot.flight.loop import FlightLoop
 from sitl.autopilot.mission.executor import MissionItem
+from sitl.geodesy import LocalFrame
 from sitl.model.state import Controls, State
 from sitl.model.truth import Truth
 from sitl.sim.faults import ScheduledFault

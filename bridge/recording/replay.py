@@ -34,7 +34,7 @@ from bridge.recording.format import (
 )
 from bridge.recording.reader import Recording
 from sitl import frames
-from sitl.autopilot.control.guidance import LocalFrame
+from sitl.geodesy import LocalFrame
 from sitl.model.state import Controls
 from sitl.profile.aircraft import AircraftProfile
 from sitl.sim.simulation import CrashError, NonFiniteStateError

@@ -29,7 +29,7 @@ from matplotlib.figure import Figure
 from bridge.recording.format import CONTROL_CHANNELS
 from bridge.recording.reader import Recording, telemetry_truth
 from sitl import frames
-from sitl.autopilot.control.guidance import LocalFrame
+from sitl.geodesy import LocalFrame
 
 PLOT_DPI = 100
 PLOT_SIZE_IN = (10.0, 6.0)

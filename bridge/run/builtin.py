@@ -46,12 +46,12 @@ from bridge.run.progress import FlightProgress, summary_table
 from bridge.run.service import Service
 from bridge.run.summary import CompletionWatch, FlightReport, flight_report
 from sitl.autopilot.autopilot import Mode
-from sitl.autopilot.control.guidance import LocalFrame
 from sitl.autopilot.flight.loop import FlightLoop
 from sitl.autopilot.mission.executor import NAV_COMMANDS, Command, MissionItem
 from sitl.autopilot.params import AutopilotParams, params_for
 from sitl.environment.conditions import Environment
 from sitl.environment.wind import SteadyWind
+from sitl.geodesy import LocalFrame
 from sitl.model.state import Controls
 from sitl.profile.aircraft import AircraftProfile, load_aircraft
 from sitl.sim.faults import ScheduledFault

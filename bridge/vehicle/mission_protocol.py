@@ -34,8 +34,8 @@ from dataclasses import dataclass, field, replace
 from typing import Any, ClassVar
 
 from bridge.mavlink.endpoints import Peer, mavlink
-from sitl.autopilot.control.guidance import LocalFrame
 from sitl.autopilot.mission.executor import Command, MissionItem
+from sitl.geodesy import LocalFrame
 
 # The most items one mission may have (NO_SPACE beyond): ArduPilot's storage without
 # an SD card holds 724 items on a Pixhawk 1; we take a round number below it.

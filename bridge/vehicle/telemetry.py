@@ -17,10 +17,10 @@ from typing import Any
 from bridge.mavlink.endpoints import mavlink
 from bridge.vehicle.modes import Identity, base_mode, custom_mode
 from sitl.autopilot.autopilot import Mode
-from sitl.autopilot.control.guidance import LocalFrame
 from sitl.autopilot.control.landing import LandPhase
 from sitl.autopilot.control.takeoff import TakeoffPhase
 from sitl.autopilot.flight.loop import FlightLoop
+from sitl.geodesy import LocalFrame
 from sitl.sensors import GpsReading
 
 NOMINAL_BATTERY_MV = 12600  # a 3-cell pack, full (no battery model)

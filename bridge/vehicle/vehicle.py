@@ -43,10 +43,10 @@ from bridge.vehicle.mission_protocol import MissionHost, MissionProtocol
 from bridge.vehicle.modes import decode_set_mode_message, identity_named
 from bridge.vehicle.params_protocol import ParamsHost, ParamsProtocol
 from sitl.autopilot.autopilot import Mode, PilotInput
-from sitl.autopilot.control.guidance import LocalFrame
 from sitl.autopilot.flight.loop import FlightLoop
 from sitl.autopilot.mission.executor import MissionItem
 from sitl.autopilot.param_table import ParamTable, SetResult
+from sitl.geodesy import LocalFrame
 from sitl.sensors import GpsReading
 from sitl.sim.faults import ScheduledFault
 

@@ -40,7 +40,7 @@ from typing import NamedTuple
 
 from sitl.autopilot.control import guidance
 from sitl.autopilot.control import laws as control
-from sitl.autopilot.control.guidance import GuidanceOutput, LocalFrame
+from sitl.autopilot.control.guidance import GuidanceOutput
 from sitl.autopilot.control.landing import LandingState, LandPhase, landing_step, start_landing
 from sitl.autopilot.control.laws import AttitudeState, TecsOutput, TecsState
 from sitl.autopilot.control.takeoff import (
@@ -64,6 +64,7 @@ from sitl.autopilot.mission.executor import (
 )
 from sitl.autopilot.params import AutopilotParams
 from sitl.constants import STANDARD_GRAVITY_MPS2
+from sitl.geodesy import LocalFrame
 from sitl.model.state import Controls
 
 # A start counts as on the ground below this wheel height [m] (and below the rotate

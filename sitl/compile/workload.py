@@ -111,10 +111,10 @@ def air_on_truth(directory: Path) -> None:
 
 def runway_take_off(directory: Path) -> None:
     """From rest on KAEG's runway on the sensors: ground contact, brakes, steering."""
-    from sitl.autopilot.control.guidance import LocalFrame
     from sitl.autopilot.flight.loop import FlightLoop
     from sitl.autopilot.mission.files import load_mission
     from sitl.environment.conditions import Environment
+    from sitl.geodesy import LocalFrame
     from sitl.model import ground
     from sitl.model.state import Controls
     from sitl.profile.aircraft import load_aircraft

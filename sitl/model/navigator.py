@@ -21,6 +21,7 @@ from sitl.constants import (
     WGS84_SEMI_MAJOR_AXIS_M,
     WGS84_SOMIGLIANA_K,
 )
+from sitl.geodesy import radii_of_curvature_m
 
 EARTH_BOOK = 0
 EARTH_WGS84 = 1
@@ -32,14 +33,13 @@ _POLE_GUARD_COS = 1e-10
 
 @kernel
 def radii_m(model: int, lat_rad: float) -> tuple[float, float]:
-    """Meridian (north-south) and prime-vertical (east-west) radii of curvature [m]."""
+    """Meridian (north-south) and prime-vertical (east-west) radii of curvature [m].
+
+    The book's sphere: R_E both; WGS-84: ``sitl.geodesy.radii_of_curvature_m``.
+    """
     if model == EARTH_BOOK:
         return BOOK_EARTH_RADIUS_M, BOOK_EARTH_RADIUS_M
-    s = math.sin(lat_rad)
-    w2 = 1.0 - WGS84_E2 * s * s
-    prime_vertical = WGS84_SEMI_MAJOR_AXIS_M / math.sqrt(w2)
-    meridian = WGS84_SEMI_MAJOR_AXIS_M * (1.0 - WGS84_E2) / (w2 * math.sqrt(w2))
-    return meridian, prime_vertical
+    return radii_of_curvature_m(lat_rad)
 
 
 @kernel

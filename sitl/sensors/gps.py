@@ -14,7 +14,7 @@ import math
 from dataclasses import dataclass
 from enum import IntEnum
 
-from sitl.constants import WGS84_E2, WGS84_SEMI_MAJOR_AXIS_M
+from sitl.geodesy import ned_offset_to_geodetic
 from sitl.model.truth import Truth
 from sitl.sensors.noise import (
     FaultEffects,
@@ -146,52 +146,6 @@ class GpsConfig:
         h, v = self.horizontal_velocity_sigma_mps, self.vertical_velocity_sigma_mps
         return NoiseSpec(white_sigma=(h, h, v))
 
-
-def ned_offset_to_geodetic(
-    lat_deg: float, lon_deg: float, alt_m: float, north_m: float, east_m: float, down_m: float
-) -> tuple[float, float, float]:
-    """(lat [deg], lon [deg], alt [m]) moved by a small NED offset [m], WGS-84 radii.
-
-    Meridian radius M = a (1 - e^2) / (1 - e^2 sin^2 lat)^1.5 and prime-vertical
-    radius N = a / sqrt(1 - e^2 sin^2 lat) (NIMA TR8350.2 section 4).
-    """
-    north_radius, east_radius = offset_radii_m(lat_deg, alt_m)
-    new_lat, new_lon = offset_by_radii(lat_deg, lon_deg, north_radius, east_radius, north_m, east_m)
-    return new_lat, new_lon, alt_m - down_m
-
-
-def offset_radii_m(lat_deg: float, alt_m: float) -> tuple[float, float]:
-    """(M + h, (N + h) cos lat) [m] at (lat [deg], alt [m]): metres per radian N and E."""
-    lat = math.radians(lat_deg)
-    s2 = math.sin(lat) ** 2
-    w = math.sqrt(1.0 - WGS84_E2 * s2)
-    meridian = WGS84_SEMI_MAJOR_AXIS_M * (1.0 - WGS84_E2) / (w * w * w)
-    prime = WGS84_SEMI_MAJOR_AXIS_M / w
-    cos_lat = max(math.cos(lat), _MIN_COS_LAT)
-    return meridian + alt_m, (prime + alt_m) * cos_lat
-
-
-def offset_by_radii(
-    lat_deg: float,
-    lon_deg: float,
-    north_radius_m: float,
-    east_radius_m: float,
-    north_m: float,
-    east_m: float,
-) -> tuple[float, float]:
-    """(lat, lon) [deg] moved north_m, east_m [m] with the radii of ``offset_radii_m``.
-
-    (A caller that moves from one place again and again keeps its radii.)
-    """
-    new_lat = lat_deg + math.degrees(north_m / north_radius_m)
-    new_lon = lon_deg + math.degrees(east_m / east_radius_m)
-    if not -180.0 <= new_lon < 180.0:
-        new_lon = (new_lon + 180.0) % 360.0 - 180.0
-    return new_lat, new_lon
-
-
-# cos(lat) floor: keeps the east offset finite within 1 mm of the poles.
-_MIN_COS_LAT = 1e-10
 
 # The position error is measured as an offset from the truth [m, NED].
 _NO_OFFSET = (0.0, 0.0, 0.0)

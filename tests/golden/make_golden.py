@@ -20,11 +20,11 @@ import sys
 from pathlib import Path
 
 from bridge.recording.recorder import TlogRecorder
-from sitl.autopilot.control.guidance import LocalFrame
 from sitl.autopilot.flight.loop import FlightLoop
 from sitl.autopilot.mission.executor import MissionItem
 from sitl.environment.conditions import Environment
 from sitl.environment.wind import SteadyWind
+from sitl.geodesy import LocalFrame
 from sitl.profile.aircraft import load_aircraft
 from sitl.sim.faults import ScheduledFault
 from sitl.sim.simulation import SimulationConfig

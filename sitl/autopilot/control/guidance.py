@@ -12,8 +12,8 @@ a period T and damping zeta, K = 4 zeta^2 (K = 2 at zeta = 1/sqrt(2), the paper'
 and on a circle a PD law on the radial error with the centripetal acceleration fed
 forward, switched in where it asks for more turn than the capture.
 
-Positions are local north/east [m] around the home (``LocalFrame``: a flat-earth
-projection with the WGS-84 radii of curvature at the home); velocities are over the
+Positions are local north/east [m] around the home (``sitl.geodesy.LocalFrame``: a
+flat-earth projection with the WGS-84 radii of curvature at the home); velocities are over the
 ground, NED [m/s]. A lateral acceleration is + to the right; the cross-track error
 is + when the aircraft is right of the leg; a loiter direction is +1 clockwise
 (right turns), -1 counter-clockwise.
@@ -25,11 +25,7 @@ results are the same bits.
 """
 
 import math
-from dataclasses import dataclass
-from functools import cached_property
 from typing import NamedTuple
-
-from sitl.model.navigator import EARTH_WGS84, radii_m
 
 Vector2 = tuple[float, float]
 
@@ -50,34 +46,6 @@ _MIN_NU_RAD = -math.pi / 2.0
 _TWO_PI = 2.0 * math.pi
 # A named tuple built from a tuple of all its fields, at half the cost of calling the class.
 _new_tuple = tuple.__new__
-
-
-@dataclass(frozen=True)
-class LocalFrame:
-    """North/east [m] around a home (lat, lon [deg], alt MSL [m]): flat earth, WGS-84 radii."""
-
-    lat_deg: float
-    lon_deg: float
-    alt_msl_m: float = 0.0
-
-    @cached_property
-    def _scales(self) -> tuple[float, float]:
-        """Metres per degree (north, east): once per frame, the frame being frozen."""
-        meridian, prime = radii_m(EARTH_WGS84, math.radians(self.lat_deg))
-        north = math.radians(1.0) * (meridian + self.alt_msl_m)
-        east = math.radians(1.0) * (prime + self.alt_msl_m) * math.cos(math.radians(self.lat_deg))
-        return north, east
-
-    def to_ne(self, lat_deg: float, lon_deg: float) -> Vector2:
-        """North, east [m] of a point (lat, lon [deg]) from the home."""
-        per_deg_n, per_deg_e = self._scales
-        dlon = (lon_deg - self.lon_deg + 180.0) % 360.0 - 180.0
-        return (lat_deg - self.lat_deg) * per_deg_n, dlon * per_deg_e
-
-    def to_geodetic(self, north_m: float, east_m: float) -> Vector2:
-        """Lat, lon [deg] of a point north/east [m] of the home."""
-        per_deg_n, per_deg_e = self._scales
-        return self.lat_deg + north_m / per_deg_n, self.lon_deg + east_m / per_deg_e
 
 
 class GuidanceOutput(NamedTuple):

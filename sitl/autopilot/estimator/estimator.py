@@ -69,11 +69,13 @@ from sitl.constants import (
     ISA_GAS_CONSTANT_JPKGK,
     ISA_SEA_LEVEL_PRESSURE_PA,
     ISA_SEA_LEVEL_TEMPERATURE_K,
+    ISA_TROPOSPHERE_LAPSE_KPM,
     STANDARD_GRAVITY_MPS2,
     WGS84_SEMI_MAJOR_AXIS_M,
 )
 from sitl.environment import atmosphere, magnetic
-from sitl.model.navigator import EARTH_WGS84, gravity_mps2, radii_m
+from sitl.geodesy import metres_per_radian, north_east_m, offset_geodetic
+from sitl.model.navigator import EARTH_WGS84, gravity_mps2
 from sitl.model.truth import Truth
 from sitl.sensors import (
     AccelReading,
@@ -85,12 +87,7 @@ from sitl.sensors import (
     MagReading,
     Reading,
 )
-from sitl.sensors.gps import (
-    GPS_HORIZONTAL_SIGMA_M,
-    GPS_LATENCY_S,
-    offset_by_radii,
-    offset_radii_m,
-)
+from sitl.sensors.gps import GPS_HORIZONTAL_SIGMA_M, GPS_LATENCY_S
 from sitl.sensors.magnetometer import MAG_DEFAULT_DATE
 
 Vector = tuple[float, float, float]
@@ -154,9 +151,6 @@ AIR_DIRECTION_TIME_CONSTANT_S = 5.0
 MAX_IMU_STEP_S = 0.1
 # Below this airspeed [m/s] no air-velocity dead reckoning (on the ground).
 MIN_DEAD_RECKONING_AIRSPEED_MPS = 10.0
-
-# ISA troposphere, US76 table 4: lapse rate [K/m'] used to invert pressure to altitude.
-ISA_TROPOSPHERE_LAPSE_KPM = -0.0065
 
 
 @dataclass(frozen=True)
@@ -273,7 +267,7 @@ class Estimate(NamedTuple):
         """A known state as an Estimate (body -> NED quaternion w x y z, SI units)."""
         home = home_lat_lon_deg or (lat_deg, lon_deg)
         roll, pitch, heading = _euler_wrapped(*quaternion)  # (heading in [-pi, pi))
-        north, east = geodetic_to_north_east(lat_deg, lon_deg, home, alt_msl_m)
+        north, east = north_east_m(lat_deg, lon_deg, home[0], home[1], alt_msl_m)
         return cls(
             time_s=time_s,
             quaternion=quaternion,
@@ -291,34 +285,6 @@ class Estimate(NamedTuple):
             calibrated_airspeed_mps=calibrated_airspeed_mps,
             gps_ok=True,
         )
-
-
-def geodetic_to_north_east(
-    lat_deg: float, lon_deg: float, home: tuple[float, float], alt_m: float
-) -> tuple[float, float]:
-    """North, east [m] of (lat, lon) [deg] from home (lat, lon) [deg], at ``alt_m`` [m].
-
-    The inverse of the GPS's ``ned_offset_to_geodetic``: WGS-84 radii at the home.
-    """
-    global _home_radii
-    lat0, lon0 = home
-    memo = _home_radii  # (the home's latitude is the same call after call: kept)
-    if memo[0] == lat0:
-        _, meridian, prime, cos_lat0 = memo
-    else:
-        meridian, prime = radii_m(EARTH_WGS84, math.radians(lat0))
-        cos_lat0 = math.cos(math.radians(lat0))
-        _home_radii = (lat0, meridian, prime, cos_lat0)
-    dlon = (lon_deg - lon0 + 180.0) % 360.0 - 180.0
-    north = math.radians(lat_deg - lat0) * (meridian + alt_m)
-    east = math.radians(dlon) * (prime + alt_m) * cos_lat0
-    return north, east
-
-
-# The last home latitude [deg] of geodetic_to_north_east, its WGS-84 meridian and
-# prime-vertical radii [m] and the cosine of the latitude (one entry: a new home
-# replaces it; NaN never matches).
-_home_radii: tuple[float, float, float, float] = (math.nan, 0.0, 0.0, 1.0)
 
 
 def pressure_altitude_m(pressure_pa: float) -> float:
@@ -492,7 +458,7 @@ class Estimator:
         self.home: tuple[float, float] | None = c.home_lat_lon_deg
         self._home_alt = 0.0
         self._radii_of: tuple[tuple[float, float], float] | None = None  # (home, alt)
-        self._radii = (0.0, 0.0)  # offset_radii_m of it
+        self._radii = (0.0, 0.0)  # metres_per_radian of it
         # roll, pitch, wrapped heading [rad] of the quaternion _euler_q (None: not known)
         self._euler: Vector = (0.0, 0.0, 0.0)
         self._euler_q: Quaternion | None = None
@@ -761,8 +727,9 @@ class Estimator:
         self._update_position_models(reading.lat_deg, reading.lon_deg, reading.alt_msl_m)
         if first and self.config.initial_euler_rad is None and self._aligned:
             self._align()  # again, now that the declination is known
-        north, east = geodetic_to_north_east(
-            reading.lat_deg, reading.lon_deg, self.home, self._home_alt
+        home = self.home
+        north, east = north_east_m(
+            reading.lat_deg, reading.lon_deg, home[0], home[1], self._home_alt
         )
         north, east = north + vn * latency, east + ve * latency
         altitude = reading.alt_msl_m - vd * latency
@@ -838,8 +805,8 @@ class Estimator:
             radii_of = self._radii_of
             if radii_of is None or radii_of[0] is not home or radii_of[1] != self._home_alt:
                 self._radii_of = (home, self._home_alt)
-                self._radii = offset_radii_m(home[0], self._home_alt)
-            lat, lon = offset_by_radii(home[0], home[1], *self._radii, north, east)
+                self._radii = metres_per_radian(home[0], self._home_alt)
+            lat, lon = offset_geodetic(home[0], home[1], *self._radii, north, east)
         else:
             lat, lon = 0.0, 0.0
         return _new_tuple(  # Estimate(...) without the named tuple's Python-level __new__

@@ -34,12 +34,12 @@ import numpy as np
 
 from sitl import frames
 from sitl.autopilot.autopilot import Autopilot, AutopilotEvent, AutopilotStatus, Mode
-from sitl.autopilot.control.guidance import LocalFrame
 from sitl.autopilot.estimator.estimator import Estimate, Estimator, EstimatorConfig
 from sitl.autopilot.mission.executor import MissionItem, NavKind, NavTarget
 from sitl.autopilot.params import AutopilotParams, params_for
 from sitl.compile.jit import kernel
 from sitl.environment.conditions import Environment
+from sitl.geodesy import LocalFrame
 from sitl.model.outputs import O_ALPHA
 from sitl.model.state import Controls
 from sitl.model.truth import Truth

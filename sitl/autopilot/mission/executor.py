@@ -32,7 +32,8 @@ from dataclasses import dataclass, field
 from enum import Enum, IntEnum
 from typing import NamedTuple
 
-from sitl.autopilot.control.guidance import LocalFrame, Vector2
+from sitl.autopilot.control.guidance import Vector2
+from sitl.geodesy import LocalFrame
 
 
 class Command(IntEnum):

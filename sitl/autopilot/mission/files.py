@@ -46,8 +46,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from sitl.autopilot.control.guidance import LocalFrame
 from sitl.autopilot.mission.executor import Command, MissionItem
+from sitl.geodesy import LocalFrame
 
 # --- the formats' constants
 # QGC plan: PlanMasterController kPlanFileType/kPlanFileVersion; MissionController
