@@ -186,7 +186,7 @@ def test_every_kernel_has_an_export_but_those_python_never_calls(aot_dir):
     assert len(manifest["exports"]) >= 60
     # a kernel left out runs as plain Python, the others are the module's exports
     listing = run(
-        "import json, sys, sitl.sim.simulation, sitl.autopilot.estimator.estimator\n"
+        "import json, sys, sitl.sim.simulation, sitl.autopilot.estimator\n"
         "from sitl.compile import jit\n"
         "kinds = {n: type(getattr(sys.modules[f.__module__], f.__name__)).__name__"
         " for n, f in jit.KERNELS.items()}\n"
@@ -199,7 +199,7 @@ def test_every_kernel_has_an_export_but_those_python_never_calls(aot_dir):
     assert kinds["sitl__model__integrators__rk4"] == "function"
     assert kinds["sitl__model__dynamics__derivatives"] == "builtin_function_or_method"
     assert (
-        kinds["sitl__autopilot__estimator__estimator__mahony_step"] == "builtin_function_or_method"
+        kinds["sitl__autopilot__estimator__attitude__mahony_step"] == "builtin_function_or_method"
     )
     assert not listing["numba"]
 

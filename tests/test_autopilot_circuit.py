@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from sitl.autopilot.autopilot import Autopilot, Mode
-from sitl.autopilot.estimator.estimator import Estimate
+from sitl.autopilot.estimator import Estimate
 from sitl.autopilot.mission.executor import Command, MissionItem
 from sitl.autopilot.params import C172_PARAMS
 from sitl.environment.conditions import Environment

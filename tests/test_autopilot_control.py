@@ -8,7 +8,7 @@ import pytest
 
 from sitl.autopilot.control import laws as control
 from sitl.autopilot.control.laws import AttitudeState, TecsState
-from sitl.autopilot.estimator.estimator import Estimate
+from sitl.autopilot.estimator import Estimate
 from sitl.autopilot.params import BOOK_C172_PARAMS, C172_PARAMS, AutopilotParams, params_for
 
 P = C172_PARAMS

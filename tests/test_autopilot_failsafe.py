@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from sitl.autopilot.autopilot import Mode
-from sitl.autopilot.estimator.estimator import Estimate
+from sitl.autopilot.estimator import Estimate
 from sitl.autopilot.failsafe import GPS_SETTLE_S, FailsafeContext, Failsafes
 from sitl.autopilot.flight.loop import (
     C_ALT,

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from sitl.autopilot.autopilot import Autopilot, Mode, PilotInput
-from sitl.autopilot.estimator.estimator import Estimate
+from sitl.autopilot.estimator import Estimate
 from sitl.autopilot.params import C172_PARAMS
 from sitl.environment.conditions import Environment
 from sitl.geodesy import LocalFrame

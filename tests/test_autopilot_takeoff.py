@@ -15,7 +15,7 @@ from test_autopilot_runway import runway_start_config
 from sitl.autopilot.autopilot import Autopilot, Mode
 from sitl.autopilot.control.landing import glide_path_alt_rel_m, start_landing
 from sitl.autopilot.control.takeoff import RunwayLine, ground_steering_rudder
-from sitl.autopilot.estimator.estimator import Estimate
+from sitl.autopilot.estimator import Estimate
 from sitl.autopilot.flight.loop import FlightLoop
 from sitl.autopilot.mission.executor import MissionItem
 from sitl.autopilot.params import C172_PARAMS

@@ -9,21 +9,20 @@ import numpy as np
 import pytest
 
 from sitl import frames
-from sitl.autopilot.estimator.estimator import (
-    MAHONY_ACCEL,
-    MAHONY_MAG,
+from sitl.autopilot.estimator import Estimate, Estimator, EstimatorConfig
+from sitl.autopilot.estimator.air_data import airspeeds, pressure_altitude_m
+from sitl.autopilot.estimator.attitude import MAHONY_ACCEL
+from sitl.autopilot.estimator.estimator import _gyro_step
+from sitl.autopilot.estimator.gps_gravity import ForceHistory, history_at
+from sitl.autopilot.estimator.position import (
+    NAV_ACCEL,
     NAV_DOWN,
     NAV_EAST,
     NAV_NORTH,
     NAV_SIZE,
-    Estimate,
-    Estimator,
-    EstimatorConfig,
-    _Axis,
-    _ForceHistory,
-    _gyro_step,
-    mahony_step,
-    pressure_altitude_m,
+    Axis,
+    correct_position,
+    correct_velocity,
 )
 from sitl.environment import atmosphere
 from sitl.environment.conditions import Environment
@@ -204,6 +203,16 @@ def test_pressure_altitude_inverts_isa(alt_m):
     assert pressure_altitude_m(pressure) == pytest.approx(alt_m, abs=0.01)
 
 
+def test_airspeeds_are_calibrated_then_true_in_the_barometers_air():
+    cas = atmosphere.calibrated_airspeed_mps(800.0)
+    assert airspeeds(800.0, True, 270.0, 80_000.0) == (
+        cas,
+        atmosphere.true_airspeed_from_calibrated_mps(cas, 270.0, 80_000.0),
+    )
+    assert airspeeds(800.0, False, 0.0, 0.0) == (cas, cas)  # no barometer yet
+    assert airspeeds(-3.0, False, 0.0, 0.0) == (0.0, 0.0)  # a negative pressure reads as 0
+
+
 def test_before_the_first_fix_it_levels_on_the_accelerometer_and_reports_no_gps():
     estimator = Estimator()
     roll = math.radians(20.0)
@@ -218,62 +227,44 @@ def test_before_the_first_fix_it_levels_on_the_accelerometer_and_reports_no_gps(
     assert e.pitch_rad == pytest.approx(0.0, abs=1e-12)
 
 
-def test_the_gyro_kernel_propagates_the_axes_as_axis_propagate_does():
-    """_gyro_step's inline propagation and history are _Axis.propagate's, to the bit."""
-    rng = np.random.default_rng(5)
-    estimator = Estimator()
+def test_the_gyro_step_integrates_the_force_and_propagates_the_axes():
+    """Level, no corrections: the force integral grows by f dt, the axes by a = f + g + bias."""
     nav = np.zeros(NAV_SIZE)
-    nav[:9] = rng.normal(size=9)
-    reference = nav.copy()
-    axes = [_Axis(reference, i, 2.0) for i in (NAV_NORTH, NAV_EAST, NAV_DOWN)]
-    history = _ForceHistory(rows=4)
-    q = frames.euler_to_quaternion(0.1, -0.05, 2.0)
-    bias, gravity, dt = (0.001, -0.002, 0.0005), 9.79, 0.004
-    integral = np.zeros(3)
+    nav[NAV_NORTH + 2] = 0.1  # an acceleration bias [m/s^2] on the north axis
+    history = ForceHistory(rows=4)
+    q, bias, gravity, dt = (1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 9.79, 0.004
+    accel = (0.3, -0.2, -9.7)  # body = NED at the identity attitude
     for k in range(3):
-        gyro, accel = tuple(rng.normal(0.0, 0.1, 3)), (0.3, -0.2, -9.7 + 0.1 * k)
-        mag = (0.22, 0.05, 0.41)
-        args = (q, bias, gyro, accel, mag, (0.0, 0.0, 0.0), MAHONY_ACCEL | MAHONY_MAG, gravity,
-                0.15, estimator._gains, dt)  # fmt: skip
-        f_ned = mahony_step(*args)[3]
+        args = (q, bias, (0.0, 0.0, 0.0), accel, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), MAHONY_ACCEL,
+                gravity, 0.0, np.zeros(9), dt)  # fmt: skip
         q, bias, _, euler, room = _gyro_step(*args, k * dt, nav, history.rows, history.span)
-        for axis, force in zip(axes, (f_ned[0], f_ned[1], f_ned[2] + gravity), strict=True):
-            axis.propagate(force, dt)
-        roll, pitch, heading = frames.quaternion_to_euler(*q)
-        assert euler == (roll, pitch, frames.wrap_pi(heading))
-        integral = [s + f * dt for s, f in zip(integral, f_ned, strict=True)]
-        assert history.at(k * dt) == tuple(integral)
+        assert q == (1.0, 0.0, 0.0, 0.0) and euler == (0.0, 0.0, 0.0)
         assert room == 4 - (k + 1)
-    assert nav[:9].tobytes() == reference[:9].tobytes()
+        found, *integral = history_at(history.rows, history.span, k * dt)
+        assert found and integral == pytest.approx([f * (k + 1) * dt for f in accel])
+    t = 3 * dt
+    for axis, a in zip((NAV_NORTH, NAV_EAST, NAV_DOWN), (0.4, -0.2, 0.09), strict=True):
+        assert nav[axis] == pytest.approx(0.5 * a * t * t)
+        assert nav[axis + 1] == pytest.approx(a * t)
+        assert nav[NAV_ACCEL + axis // 3] == pytest.approx(a)
 
 
 def test_a_growing_force_history_gives_the_same_estimates():
     """Four rows to start with: the history grows (and moves) and nothing changes."""
     _, readings = fly(12.0, seed=4, turn_at_s=6.0)
     default, small = Estimator(), Estimator()
-    small._force_history = _ForceHistory(rows=4)
+    small._gps_gravity.history = ForceHistory(rows=4)
     for reading in readings:
         default.update(reading)
         small.update(reading)
         assert small.estimate() == default.estimate()
     assert default.estimate().gps_ok
-    assert len(small._force_history.rows) == 512  # 2 s at 250 Hz keep 501: grown 4 -> 512
-
-
-def test_update_all_is_update_of_each_reading():
-    _, readings = fly(3.0, seed=6)
-    one, batched = Estimator(), Estimator()
-    for k in range(0, len(readings), 3):
-        chunk = readings[k : k + 3]
-        for reading in chunk:
-            one.update(reading)
-        batched.update_all(chunk)
-        assert batched.estimate() == one.estimate()
+    assert len(small._gps_gravity.history.rows) == 512  # 2 s at 250 Hz keep 501: grown 4 -> 512
 
 
 def test_the_history_lookup_is_bisect_left_and_the_nearer_neighbour():
-    """_ForceHistory.at: the row nearest a time as the deque and bisect found it."""
-    history = _ForceHistory(rows=16)
+    """history_at: the row nearest a time as the deque and bisect found it."""
+    history = ForceHistory(rows=16)
     times = [0.1 * k + 0.001 * (k % 3) for k in range(12)]
     history.span[:] = (3, 12)  # rows 3..11 kept
     for k, t in enumerate(times):
@@ -285,25 +276,26 @@ def test_the_history_lookup_is_bisect_left_and_the_nearer_neighbour():
             i -= 1
         k = i + 3
         expected = (float(k), float(-k), 2.0 * k) if kept[0] <= time_s + 0.1 else None
-        assert history.at(time_s) == expected, time_s
+        found, *integral = history_at(history.rows, history.span, time_s)
+        assert (tuple(integral) if found else None) == expected, time_s
     history.span[:] = (5, 5)
-    assert history.at(0.5) is None
+    assert not history_at(history.rows, history.span, 0.5)[0]
 
 
 def test_the_position_and_velocity_corrections_are_the_filter_equations():
     nav = np.zeros(NAV_SIZE)
-    axis = _Axis(nav, NAV_EAST, 2.0)
+    axis = Axis(nav, NAV_EAST, 2.0)
     for dt in (0.02, 0.1, 0.9):  # 0.9 s: k1 dt > 1, the capped gain
         position, velocity, bias = 3.0, -1.5, 0.01
         nav[NAV_EAST : NAV_EAST + 3] = (position, velocity, bias)
-        axis.correct_position(10.0, dt)
+        correct_position(nav, NAV_EAST, 10.0, dt, axis.k1, axis.k2, axis.k3)
         error = 10.0 - position
-        assert (axis.position, axis.velocity, axis.bias) == (
+        assert tuple(nav[NAV_EAST : NAV_EAST + 3]) == (
             position + min(axis.k1 * dt, 1.0) * error,
             velocity + axis.k2 * dt * error,
             bias + axis.k3 * dt * error,
         )
         before = axis.velocity
-        axis.correct_velocity(2.0, 4.0 * dt)
+        correct_velocity(nav, NAV_EAST, 2.0, 4.0 * dt)
         assert axis.velocity == before + min(4.0 * dt, 1.0) * (2.0 - before)
     assert nav[NAV_NORTH] == nav[NAV_DOWN] == 0.0  # the other axes untouched

@@ -79,7 +79,7 @@ def test_idle_sensors_give_the_readings_of_updating_every_sensor():
 
 PROGRAM = """
 import json, math
-from sitl.autopilot.estimator.estimator import Estimator
+from sitl.autopilot.estimator import Estimator
 from sitl.sensors import AccelReading, GyroReading, MagReading
 est = Estimator()
 out = []
@@ -91,7 +91,7 @@ for k in range(2000):
         est.update(MagReading(t, (0.22 + 0.01 * turn, 0.05 * turn, 0.41)))
     est.update(GyroReading(t, (0.05 * turn, 0.01, 0.1 * turn)))
     e = est.estimate()
-    out.append([*e.quaternion, *e.rates_body_radps, *est.gyro_bias_radps])
+    out.append([*e.quaternion, *e.rates_body_radps, *est._bias])
 print(json.dumps(out))
 """
 

@@ -79,13 +79,12 @@ def test_the_digest_follows_every_source_and_the_cache_numba_s_version(tmp_path,
 
 
 def test_export_names_are_module_qualified():
-    from sitl.autopilot.estimator import estimator
+    from sitl.autopilot.estimator import geometry
     from sitl.compile import jit
     from sitl.sim import simulation
 
     assert jit.export_name(simulation.Simulation.step) == "sitl__sim__simulation__Simulation__step"
     assert "sitl__sim__simulation__checked_advance" in jit.KERNELS
-    cross = jit.KERNELS["sitl__autopilot__estimator__estimator___cross"]  # the Python function
-    assert jit.export_name(cross) == "sitl__autopilot__estimator__estimator___cross"
-    assert cross.__module__ == estimator.__name__
-    assert "sitl__autopilot__estimator__estimator___cross" in jit.KERNELS
+    cross = jit.KERNELS["sitl__autopilot__estimator__geometry__cross"]  # the Python function
+    assert jit.export_name(cross) == "sitl__autopilot__estimator__geometry__cross"
+    assert cross.__module__ == geometry.__name__

@@ -2,10 +2,9 @@
 
 sitl.autopilot.control.laws.tecs_attitude_step (one kernel for tecs_step then
 attitude_step), control._controls (a Controls built without the frozen dataclass's
-__init__), the log row's _truth_angles (quaternion_to_euler and wrap_pi in one
-call) and the estimator's fused handler kernels (_airspeeds, _correct_baro,
-_correct_gps, _gps_gravity, _air_data_step, _air_velocity), each against the
-calls it stands for, on seeded random inputs that reach the limits and saturations.
+__init__) and the log row's _truth_angles (quaternion_to_euler and wrap_pi in one
+call), each against the calls it stands for, on seeded random inputs that reach the
+limits and saturations.
 Equality is to the bit (float.hex), not within a tolerance. The flights themselves
 (same seed, same log to the bit) are checked by tests/test_flight_rates.py and the
 golden tlog (tests/test_replay.py).
@@ -16,17 +15,14 @@ import pickle
 import random
 from dataclasses import astuple
 
-import numpy as np
 import pytest
 
 from sitl import frames
 from sitl.autopilot.control import laws as control
 from sitl.autopilot.control.laws import AttitudeState, TecsState
-from sitl.autopilot.estimator import estimator
-from sitl.autopilot.estimator.estimator import Estimate
+from sitl.autopilot.estimator import Estimate
 from sitl.autopilot.flight.loop import _truth_angles
 from sitl.autopilot.params import C172_PARAMS
-from sitl.environment import atmosphere
 from sitl.model.state import Controls
 
 SEED = 3
@@ -137,98 +133,3 @@ def test_fused_params_follow_the_params_names():
     assert len(packed) == len(control.FUSED_PARAMS)
     for i, name in enumerate(control.FUSED_PARAMS):
         assert packed[i] == getattr(C172_PARAMS, name)
-
-
-def test_airspeed_kernel_is_the_atmosphere_functions_to_the_bit():
-    rng = random.Random(SEED)
-    for _ in range(N_CASES):
-        dp = rng.choice((rng.uniform(-50.0, 3000.0), 0.0, -0.0))
-        t, p = rng.uniform(200.0, 320.0), rng.uniform(50_000.0, 105_000.0)
-        cas = atmosphere.calibrated_airspeed_mps(max(dp, 0.0))
-        tas = atmosphere.true_airspeed_from_calibrated_mps(cas, t, p)
-        assert bits(estimator._airspeeds(dp, True, t, p)) == bits((cas, tas))
-        assert bits(estimator._airspeeds(dp, False, 0.0, 0.0)) == bits((cas, cas))
-
-
-def test_baro_and_gps_correction_kernels_are_the_axis_calls_to_the_bit():
-    rng = random.Random(SEED)
-    k = (1.5, 0.75, 0.125)
-    for _ in range(N_CASES // 3):
-        start = np.array([rng.uniform(-100.0, 100.0) for _ in range(estimator.NAV_SIZE)])
-        dt = rng.choice((0.02, 0.1, rng.uniform(0.0, 2.0)))
-        pressure, offset = rng.uniform(50_000.0, 105_000.0), rng.uniform(-50.0, 50.0)
-        fused, plain = start.copy(), start.copy()
-        estimator._correct_baro(fused, pressure, offset, dt, *k)
-        altitude = estimator.pressure_altitude_m(pressure) + offset
-        estimator._correct_position(plain, estimator.NAV_DOWN, -altitude, dt, *k)
-        assert fused.tobytes() == plain.tobytes()
-        north, east, vn, ve, vd = (rng.uniform(-100.0, 100.0) for _ in range(5))
-        latency, gain_dt = rng.uniform(0.0, 0.3), rng.uniform(0.0, 1.5)
-        fused, plain = start.copy(), start.copy()
-        estimator._correct_gps(fused, north, east, vn, ve, vd, latency, dt, gain_dt, k, k)
-        estimator._correct_position(plain, estimator.NAV_NORTH, north, dt, *k)
-        estimator._correct_position(plain, estimator.NAV_EAST, east, dt, *k)
-        an, ae, ad = plain[estimator.NAV_ACCEL : estimator.NAV_ACCEL + 3].tolist()
-        estimator._correct_velocity(plain, estimator.NAV_NORTH, vn + an * latency, gain_dt)
-        estimator._correct_velocity(plain, estimator.NAV_EAST, ve + ae * latency, gain_dt)
-        estimator._correct_velocity(plain, estimator.NAV_DOWN, vd + ad * latency, gain_dt)
-        assert fused.tobytes() == plain.tobytes()
-
-
-def test_gps_gravity_kernel_is_two_history_look_ups_and_the_difference():
-    rng = random.Random(SEED)
-    history = estimator._ForceHistory(64)
-    rows = [(0.004 * i, *(rng.uniform(-5.0, 5.0) for _ in range(3))) for i in range(40)]
-    history.rows[: len(rows)] = rows
-    history.span[:] = (0, len(rows))
-    for _ in range(N_CASES // 3):
-        t0 = rng.uniform(-0.2, 0.2)
-        t1 = t0 + rng.uniform(0.01, 0.3)
-        v0 = tuple(rng.uniform(-50.0, 50.0) for _ in range(3))
-        v1 = tuple(rng.uniform(-50.0, 50.0) for _ in range(3))
-        s0, s1 = history.at(t0), history.at(t1)
-        found, gravity = estimator._gps_gravity(history.rows, history.span, t0, t1, v0, v1)
-        assert found == (s0 is not None and s1 is not None)
-        if found:
-            span = t1 - t0
-            expected = tuple(
-                ((b - a) - (y - x)) / span for a, b, x, y in zip(v0, v1, s0, s1, strict=True)
-            )
-            assert bits(gravity) == bits(expected)
-
-
-def test_air_data_kernels_are_the_estimators_python_steps():
-    rng = random.Random(SEED)
-    for _ in range(N_CASES):
-        q = random_quaternion(rng)
-        direction = (1.0 + rng.gauss(0.0, 0.05), rng.gauss(0.0, 0.05), rng.gauss(0.0, 0.1))
-        tas = rng.uniform(10.0, 70.0)
-        wind = (rng.uniform(-10.0, 10.0), rng.uniform(-10.0, 10.0))
-        velocity = tuple(rng.uniform(-60.0, 60.0) for _ in range(3))
-        wind_gain, k = rng.uniform(0.0, 1.0), rng.uniform(0.0, 1.0)
-        # the Python of Estimator._air_velocity_ne and _learn_air_data before the kernel
-        dcm = frames.quaternion_to_dcm(*q)
-        d = estimator._rotate(dcm, direction)
-        air_n, air_e = tas * d[0], tas * d[1]
-        assert bits(estimator._air_velocity(q, direction, tas)) == bits((air_n, air_e))
-        vn, ve, vd = velocity
-        wn, we = wind
-        new_wind = (wn + wind_gain * (vn - air_n - wn), we + wind_gain * (ve - air_e - we))
-        u, v, w = estimator._rotate_back(dcm, (vn - new_wind[0], ve - new_wind[1], vd))
-        du, dv, dw = direction
-        new_direction = (
-            du + k * (u / tas - du),
-            dv + k * (v / tas - dv),
-            dw + k * (w / tas - dw),
-        )
-        fused = estimator._air_data_step(q, direction, tas, wind, velocity, wind_gain, k)
-        assert bits(fused) == bits((new_wind, new_direction))
-
-
-def test_euler_wrapped_is_quaternion_to_euler_and_wrap_pi_to_the_bit():
-    rng = random.Random(SEED)
-    for _ in range(N_CASES):
-        q = random_quaternion(rng)
-        roll, pitch, heading = frames.quaternion_to_euler(*q)
-        expected = (roll, pitch, frames.wrap_pi(heading))
-        assert bits(estimator._euler_wrapped(*q)) == bits(expected)

@@ -63,7 +63,7 @@ from bridge.px4.hil_decode import (
     sensor_readings,
 )
 from sitl.autopilot.autopilot import Autopilot, Mode
-from sitl.autopilot.estimator.estimator import Estimate, Estimator
+from sitl.autopilot.estimator import Estimate, Estimator
 from sitl.autopilot.flight.loop import (
     DEFAULT_SETTLE_S,
     LOG_COLUMNS,

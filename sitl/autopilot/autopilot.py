@@ -51,7 +51,7 @@ from sitl.autopilot.control.takeoff import (
     wheel_height_m,
     wrap_pi,
 )
-from sitl.autopilot.estimator.estimator import Estimate
+from sitl.autopilot.estimator import Estimate
 from sitl.autopilot.failsafe import FailsafeAction, FailsafeContext, Failsafes
 from sitl.autopilot.mission.executor import (
     TAKEOFF_ALT_TOLERANCE_M,

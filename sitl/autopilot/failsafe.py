@@ -27,7 +27,7 @@ positions north/east of home [m].
 import math
 from dataclasses import dataclass
 
-from sitl.autopilot.estimator.estimator import Estimate
+from sitl.autopilot.estimator import Estimate
 from sitl.autopilot.mission.executor import NavPosition
 from sitl.autopilot.params import AutopilotParams
 

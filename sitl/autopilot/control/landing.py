@@ -38,7 +38,7 @@ from sitl.autopilot.control.takeoff import (
     RunwayLine,
     ground_steering_rudder,
 )
-from sitl.autopilot.estimator.estimator import Estimate
+from sitl.autopilot.estimator import Estimate
 from sitl.autopilot.mission.executor import NavPosition
 from sitl.autopilot.params import AutopilotParams
 from sitl.model.state import Controls

@@ -39,7 +39,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from sitl.autopilot.estimator.estimator import Estimate
+from sitl.autopilot.estimator import Estimate
 from sitl.autopilot.params import AutopilotParams
 from sitl.compile.jit import kernel
 from sitl.constants import STANDARD_GRAVITY_MPS2

@@ -29,7 +29,7 @@ from sitl.autopilot.control import guidance
 from sitl.autopilot.control import laws as control
 from sitl.autopilot.control.guidance import Vector2
 from sitl.autopilot.control.laws import AttitudeState
-from sitl.autopilot.estimator.estimator import Estimate
+from sitl.autopilot.estimator import Estimate
 from sitl.autopilot.mission.executor import TAKEOFF_ALT_TOLERANCE_M, NavPosition
 from sitl.autopilot.params import AutopilotParams
 from sitl.model.state import Controls

@@ -34,7 +34,7 @@ import numpy as np
 
 from sitl import frames
 from sitl.autopilot.autopilot import Autopilot, AutopilotEvent, AutopilotStatus, Mode
-from sitl.autopilot.estimator.estimator import Estimate, Estimator, EstimatorConfig
+from sitl.autopilot.estimator import Estimate, Estimator, EstimatorConfig
 from sitl.autopilot.mission.executor import MissionItem, NavKind, NavTarget
 from sitl.autopilot.params import AutopilotParams, params_for
 from sitl.compile.jit import kernel
@@ -504,7 +504,7 @@ class FlightLoop:
             estimate = Estimate.from_truth(self.truth, self._home_ll)
             self.active = True
         else:
-            estimator.update_all(self.readings)
+            estimator.update(*self.readings)
             estimate = estimator.estimate()
             if not self.active:
                 self.active = estimator.home is not None and self.time_s >= self.settle_s
