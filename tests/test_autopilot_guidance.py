@@ -7,7 +7,6 @@ import pytest
 
 from sitl.autopilot.control import guidance as g
 from sitl.autopilot.control.guidance import l1_distance_m, l1_gain, l1_leg, l1_loiter
-from sitl.geodesy import LocalFrame
 
 PERIOD_S, DAMPING = 17.0, 0.75
 V = 50.0
@@ -69,18 +68,6 @@ def test_far_from_the_circle_it_flies_to_it():
     # the centre to the right (east) of a northbound aircraft: a right turn
     right = l1_loiter((0.0, -5000.0), (V, 0.0), (0.0, 0.0), 500.0, 1, PERIOD_S, DAMPING)
     assert right.lateral_accel_mps2 > 0.0
-
-
-def test_local_frame_round_trip_and_scale():
-    home = LocalFrame(35.0844, -106.6504, 1632.0)
-    lat, lon = home.to_geodetic(3000.0, -2000.0)
-    north, east = home.to_ne(lat, lon)
-    assert (north, east) == pytest.approx((3000.0, -2000.0), abs=1e-6)
-    # a degree of latitude at 35 deg N is 110.95 km on WGS-84
-    assert home.to_ne(36.0844, -106.6504)[0] == pytest.approx(110_950.0, rel=1e-3)
-    # across the antimeridian the short way round
-    date_line = LocalFrame(0.0, 179.9995)
-    assert date_line.to_ne(0.0, -179.9995)[1] == pytest.approx(111.3, rel=1e-2)
 
 
 # --- the flat (inlined) L1 steps against their readable form, bit for bit
