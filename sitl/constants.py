@@ -41,6 +41,8 @@ ISA_EARTH_RADIUS_M = 6_356_766.0  # r0, for geopotential altitude (US76 eq. 18)
 # Temperature gradient of the troposphere, 0 to 11 km' [K/m'] (US76 table 4).
 ISA_TROPOSPHERE_LAPSE_KPM = -0.0065
 AIR_HEAT_CAPACITY_RATIO = 1.4  # gamma of dry air (US76 eq. 50)
+# Troposphere temperature lapse rate [K/m'] (per geopotential metre): ISA 1976 / ICAO Doc 7488.
+ISA_TROPOSPHERE_LAPSE_KPM = -0.0065
 
 DEG = math.pi / 180.0  # one degree in radians
 KNOT_MPS = 1852.0 / 3600.0  # one international knot in m/s

@@ -17,7 +17,6 @@ from pathlib import Path
 import pytest
 from pymavlink import mavutil, mavwp
 
-from sitl.autopilot.control.guidance import LocalFrame
 from sitl.autopilot.mission.executor import Command, MissionItem
 from sitl.autopilot.mission.files import load_mission, save_mission, takeoff_course_rad
 from sitl.autopilot.mission.mission_file import MissionFile, MissionFileError
@@ -28,6 +27,7 @@ from sitl.autopilot.mission.wpl import (
     read_waypoints,
     write_waypoints,
 )
+from sitl.geodesy import LocalFrame
 
 MISSIONS = Path(__file__).resolve().parent.parent / "missions"
 HOME = (35.0844, -106.6504, 1632.0)

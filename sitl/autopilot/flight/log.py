@@ -12,10 +12,10 @@ from typing import Protocol
 
 from sitl import frames
 from sitl.autopilot.autopilot import AutopilotStatus
-from sitl.autopilot.control.guidance import LocalFrame
-from sitl.autopilot.estimator.estimator import Estimate
+from sitl.autopilot.estimator import Estimate
 from sitl.autopilot.mission.executor import NavKind, NavTarget
 from sitl.compile.jit import kernel
+from sitl.geodesy import LocalFrame
 from sitl.model.state import Controls
 
 # Columns of FlightResult.log. Altitudes above home [m], speeds [m/s], angles [rad],

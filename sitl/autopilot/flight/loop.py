@@ -33,13 +33,13 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from sitl.autopilot.autopilot import Autopilot, AutopilotEvent, Mode
-from sitl.autopilot.control.guidance import LocalFrame
-from sitl.autopilot.estimator.estimator import Estimate, Estimator, EstimatorConfig
+from sitl.autopilot.estimator import Estimate, Estimator, EstimatorConfig
 from sitl.autopilot.flight.log import C_T, LOG_COLUMNS, log_row
 from sitl.autopilot.flight.start import default_home, default_start_controls
 from sitl.autopilot.flight.summary import FlightSummary, summarize
 from sitl.autopilot.mission.executor import MissionItem
 from sitl.autopilot.params import AutopilotParams, params_for
+from sitl.geodesy import LocalFrame
 from sitl.model.outputs import O_ALPHA
 from sitl.model.state import Controls
 from sitl.model.truth import Truth
@@ -249,7 +249,7 @@ class FlightLoop:
             estimate = Estimate.from_truth(self.truth, self._home_ll)
             self.active = True
         else:
-            estimator.update_all(self.readings)
+            estimator.update(*self.readings)
             estimate = estimator.estimate()
             if not self.active:
                 self.active = estimator.home is not None and self.time_s >= self.settle_s

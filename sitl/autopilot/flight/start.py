@@ -4,10 +4,10 @@ import math
 from collections.abc import Sequence
 from typing import Any
 
-from sitl.autopilot.control.guidance import LocalFrame
 from sitl.autopilot.mission.executor import MissionItem
 from sitl.autopilot.params import AutopilotParams
 from sitl.environment.conditions import Environment
+from sitl.geodesy import LocalFrame
 from sitl.model.state import Controls
 from sitl.profile.aircraft import AircraftProfile
 from sitl.sim.trim import trim
