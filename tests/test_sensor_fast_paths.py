@@ -4,7 +4,6 @@
   (``error_chunk``): the numbers of the numpy expressions, whatever the chunk size;
 - ``add1`` / ``add3`` (no faults) give what ``measure`` gives;
 - each sensor's ``_measure_clean`` gives its ``_measure`` without faults;
-- readings built by ``reading_factory`` are the dataclasses' own;
 - the delay line's binary search returns what a scan of the whole line returns;
 - ``SensorSuite.sample`` gives the readings of ``update`` on every sensor, and a seeded
   suite gives, to the last bit, the readings the sensors gave before these fast paths
@@ -24,7 +23,6 @@ from sitl.model.truth import Truth
 from sitl.sensors import (
     SENSOR_NAMES,
     AccelerometerConfig,
-    AccelReading,
     AirspeedConfig,
     BarometerConfig,
     Fault,
@@ -36,7 +34,6 @@ from sitl.sensors import (
     SensorSuite,
     SensorSuiteConfig,
 )
-from sitl.sensors.gps import GpsReading
 from sitl.sensors.magnetometer import ned_to_body
 from sitl.sensors.noise import (
     NO_FAULTS,
@@ -44,7 +41,6 @@ from sitl.sensors.noise import (
     error_chunk,
     gauss_markov_path,
     generator,
-    reading_factory,
     stream_seed,
 )
 
@@ -150,32 +146,6 @@ def test_faults_draw_the_same_stream_as_the_fast_path():
 
 
 # --- readings and sensors -----------------------------------------------------
-
-
-def test_reading_factory_builds_the_dataclass_itself():
-    make = reading_factory(AccelReading)
-    built, made = AccelReading(1.5, (1.0, 2.0, 3.0)), make(1.5, (1.0, 2.0, 3.0))
-    assert type(made) is AccelReading and made == built and hash(made) == hash(built)
-    assert repr(made) == repr(built) and dataclasses.astuple(made) == (1.5, (1.0, 2.0, 3.0))
-    with pytest.raises(dataclasses.FrozenInstanceError):
-        made.time_s = 2.0  # type: ignore[misc]
-    fields = [f.name for f in dataclasses.fields(GpsReading)]
-    gps = GpsReading(*range(len(fields)))  # type: ignore[arg-type]
-    make_gps = reading_factory(GpsReading)
-    by_name = {name: k for k, name in enumerate(fields)}
-    assert make_gps(*range(len(fields))) == gps == make_gps(**by_name)
-    with pytest.raises(TypeError):
-        make_gps(1.0)  # every field, as the dataclass wants them
-
-
-def test_reading_factory_refuses_classes_it_cannot_build():
-    @dataclasses.dataclass(frozen=True)
-    class Unslotted:
-        time_s: float
-        value: float
-
-    with pytest.raises(TypeError, match="slotted"):
-        reading_factory(Unslotted)
 
 
 def test_the_compiled_rotation_is_the_python_one_to_the_bit():

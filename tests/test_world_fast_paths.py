@@ -1,6 +1,5 @@
 """The world's cheap paths give what the plain ones give, bit for bit.
 
-- ``Controls``' own ``__init__`` builds the object the frozen dataclass built;
 - ``Truth`` built through its slots is the dataclass's own;
 - ``Simulation.step_truth`` (the steps and the truth in one compiled call) gives the
   states and the truth of ``step`` then ``truth()`` / ``interval_truth``, also across
@@ -12,20 +11,16 @@
 """
 
 import math
-import pickle
-from dataclasses import FrozenInstanceError, astuple, dataclass, fields, replace
+from dataclasses import fields, replace
 
 import numpy as np
-import pytest
 
 from sitl.environment.conditions import Environment
-from sitl.frozen import reading_factory
 from sitl.model import ground
 from sitl.model.layout import X_ALT
 from sitl.model.state import Controls, State
 from sitl.model.truth import Truth
 from sitl.profile.aircraft import load_aircraft
-from sitl.sensors import noise
 from sitl.sim.faults import ScheduledFault
 from sitl.sim.simulation import CONTACT_CLEARANCE_M, Simulation, gear_reach_m
 from sitl.sim.trim import steady_engine, trim
@@ -36,41 +31,7 @@ FIELD_M = 1779.0  # KAEG [m MSL]
 CRUISE = trim(C172, Environment(), alt_m=FIELD_M + 300.0, airspeed_mps=44.0)
 
 
-@dataclass(frozen=True)
-class DataclassControls:
-    """Controls as the frozen dataclass's own __init__ builds them (the reference)."""
-
-    aileron: float = 0.0
-    elevator: float = 0.0
-    rudder: float = 0.0
-    throttle: float = 0.0
-    brake: float = 0.0
-
-
-def test_controls_build_as_the_frozen_dataclass_did():
-    assert [(f.name, f.default) for f in fields(Controls)] == [
-        (f.name, f.default) for f in fields(DataclassControls)
-    ]
-    for args, kwargs in [((), {}), ((0.1, -0.2, 0.3, 0.4), {}), ((), {"brake": 1, "rudder": -1.0})]:
-        mine, ref = Controls(*args, **kwargs), DataclassControls(*args, **kwargs)
-        assert astuple(mine) == astuple(ref)
-        assert [type(v) for v in astuple(mine)] == [type(v) for v in astuple(ref)]
-        assert list(vars(mine).items()) == list(vars(ref).items())
-        assert repr(mine) == repr(ref).replace("DataclassControls", "Controls")
-        assert hash(mine) == hash(ref)
-        assert mine == Controls(*astuple(ref)) and mine != ref  # (another class)
-        assert pickle.loads(pickle.dumps(mine)) == mine
-    c = Controls(0.1, throttle=0.7)
-    assert replace(c, brake=0.5) == Controls(0.1, 0.0, 0.0, 0.7, 0.5)
-    assert c.float32() == Controls(*(float(np.float32(v)) for v in astuple(c)))
-    with pytest.raises(FrozenInstanceError):
-        c.aileron = 0.5  # type: ignore[misc]
-    with pytest.raises(TypeError):
-        Controls(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)  # type: ignore[call-arg]
-
-
-def test_the_truth_is_the_dataclass_s_own_and_the_factory_is_shared():
-    assert noise.reading_factory is reading_factory  # (moved to sitl.frozen)
+def test_the_truth_is_the_dataclass_s_own():
     sim = Simulation(C172, Environment(ground_alt_m=FIELD_M), CRUISE.state)
     sim.step(CRUISE.controls, 3)
     truth = sim.truth()

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sitl import frames
+from sitl.frozen import direct_init
 from sitl.model.layout import (
     N_CONTROLS,
     N_STATE,
@@ -35,7 +36,8 @@ from sitl.model.layout import (
 )
 
 
-@dataclass(frozen=True, init=False)
+@direct_init
+@dataclass(frozen=True)
 class Controls:
     """Normalised controls: surfaces in [-1, 1] (the book's signs), throttle, brake [0, 1]."""
 
@@ -44,27 +46,6 @@ class Controls:
     rudder: float = 0.0
     throttle: float = 0.0
     brake: float = 0.0  # wheel brakes [0, 1]
-
-    def __init__(
-        self,
-        aileron: float = 0.0,
-        elevator: float = 0.0,
-        rudder: float = 0.0,
-        throttle: float = 0.0,
-        brake: float = 0.0,
-    ) -> None:
-        """The dataclass's own __init__ (the same fields, defaults and order), cheaper.
-
-        A frozen dataclass's __init__ calls object.__setattr__ per field (0.7 us for
-        five, built by the autopilot at every update); this one fills the instance
-        dict directly (0.3 us): the same object (fields, eq, hash, repr, vars order).
-        """
-        d = self.__dict__
-        d["aileron"] = aileron
-        d["elevator"] = elevator
-        d["rudder"] = rudder
-        d["throttle"] = throttle
-        d["brake"] = brake
 
     def float32(self) -> "Controls":
         """The controls rounded to float32, as MAVLink and a tlog carry them."""

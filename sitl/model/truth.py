@@ -9,10 +9,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sitl import frames
+from sitl import frames, frozen
 from sitl.compile.jit import kernel
 from sitl.environment import atmosphere
-from sitl.frozen import reading_factory
 from sitl.model import dynamics
 from sitl.model.layout import (
     E_ATMOSPHERE,
@@ -249,6 +248,5 @@ class Truth:
         )
 
 
-# Truth(...) through its slots: about half the frozen __init__'s time (sitl.frozen)
-_make_truth = reading_factory(Truth)
+_make_truth = frozen.constructor(Truth)
 _degrees = math.degrees

@@ -8,8 +8,9 @@ hPa: the bridge converts.
 
 from dataclasses import dataclass
 
+from sitl import frozen
 from sitl.model.truth import Truth
-from sitl.sensors.noise import FaultEffects, NoiseSpec, Seed, Sensor, reading_factory
+from sitl.sensors.noise import FaultEffects, NoiseSpec, Seed, Sensor
 
 # Sample rate [Hz]: as the barometer (50 Hz); the brief's rate for the airspeed sensor.
 AIRSPEED_RATE_HZ = 50.0
@@ -27,7 +28,7 @@ class AirspeedReading:
     differential_pressure_pa: float
 
 
-_airspeed_reading = reading_factory(AirspeedReading)
+_airspeed_reading = frozen.constructor(AirspeedReading)
 
 
 @dataclass(frozen=True)

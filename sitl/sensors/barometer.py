@@ -9,6 +9,7 @@ Gauss-Markov process of a few Pa (the relative accuracy of a MEMS barometer).
 
 from dataclasses import dataclass
 
+from sitl import frozen
 from sitl.model.truth import Truth
 from sitl.sensors.noise import (
     FaultEffects,
@@ -16,7 +17,6 @@ from sitl.sensors.noise import (
     Seed,
     Sensor,
     random_walk_for_steady_state,
-    reading_factory,
 )
 
 # Gazebo-classic models/plane/plane.sdf.jinja: barometer_plugin <pubRate>50</pubRate>
@@ -47,7 +47,7 @@ class BaroReading:
     temperature_k: float
 
 
-_baro_reading = reading_factory(BaroReading)
+_baro_reading = frozen.constructor(BaroReading)
 
 
 @dataclass(frozen=True)

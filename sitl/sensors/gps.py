@@ -14,6 +14,7 @@ import math
 from dataclasses import dataclass
 from enum import IntEnum
 
+from sitl import frozen
 from sitl.constants import WGS84_E2, WGS84_SEMI_MAJOR_AXIS_M
 from sitl.model.truth import Truth
 from sitl.sensors.noise import (
@@ -23,7 +24,6 @@ from sitl.sensors.noise import (
     Seed,
     Sensor,
     random_walk_for_steady_state,
-    reading_factory,
 )
 
 # Rate [Hz]: the brief's 10 Hz (PX4 takes HIL_GPS at 5-20 Hz, PROTOCOL.md section 1).
@@ -196,7 +196,7 @@ _MIN_COS_LAT = 1e-10
 # The position error is measured as an offset from the truth [m, NED].
 _NO_OFFSET = (0.0, 0.0, 0.0)
 
-_gps_reading = reading_factory(GpsReading)
+_gps_reading = frozen.constructor(GpsReading)
 
 
 class Gps(Sensor[GpsReading]):

@@ -16,6 +16,7 @@ change is the accelerometer's turn-on bias (see ACCEL_TURN_ON_BIAS_SIGMA_MPS2).
 
 from dataclasses import dataclass
 
+from sitl import frozen
 from sitl.constants import DEG
 from sitl.model.truth import Truth
 from sitl.sensors.noise import (
@@ -23,7 +24,6 @@ from sitl.sensors.noise import (
     NoiseSpec,
     Seed,
     Sensor,
-    reading_factory,
     white_sigma_from_density,
 )
 
@@ -64,8 +64,8 @@ class GyroReading:
     angular_rate_body_radps: tuple[float, float, float]
 
 
-_accel_reading = reading_factory(AccelReading)
-_gyro_reading = reading_factory(GyroReading)
+_accel_reading = frozen.constructor(AccelReading)
+_gyro_reading = frozen.constructor(GyroReading)
 
 
 @dataclass(frozen=True)

@@ -14,12 +14,12 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from datetime import date
 
-from sitl import frames
+from sitl import frames, frozen
 from sitl.compile.jit import kernel
 from sitl.constants import DEG, WGS84_SEMI_MAJOR_AXIS_M
 from sitl.environment import magnetic
 from sitl.model.truth import Truth
-from sitl.sensors.noise import FaultEffects, NoiseSpec, Seed, Sensor, reading_factory
+from sitl.sensors.noise import FaultEffects, NoiseSpec, Seed, Sensor
 
 # A field model: (lat [deg], lon [deg], alt [m], decimal year) -> (north, east, down) [G].
 FieldModel = Callable[[float, float, float, float], tuple[float, float, float]]
@@ -47,7 +47,7 @@ class MagReading:
     field_body_gauss: tuple[float, float, float]
 
 
-_mag_reading = reading_factory(MagReading)
+_mag_reading = frozen.constructor(MagReading)
 
 
 @kernel

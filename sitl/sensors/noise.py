@@ -41,7 +41,6 @@ from typing import Any, Generic, TypeVar
 import numpy as np
 
 from sitl.compile.jit import kernel
-from sitl.frozen import reading_factory  # noqa: F401  (sitl.sensors' readings use it from here)
 from sitl.model.truth import Truth
 
 # Samples drawn per refill of a channel: 1 s of a 250 Hz IMU, 26 s of a 10 Hz GPS.
