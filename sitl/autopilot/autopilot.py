@@ -39,10 +39,15 @@ from enum import IntEnum
 from typing import NamedTuple
 
 from sitl.autopilot.control import guidance
-from sitl.autopilot.control import laws as control
+from sitl.autopilot.control.attitude import (
+    MIN_CONTROL_AIRSPEED_MPS,
+    AttitudeState,
+    attitude_step,
+    bank_for_lateral_accel_rad,
+)
 from sitl.autopilot.control.guidance import GuidanceOutput, LocalFrame
 from sitl.autopilot.control.landing import LandingState, LandPhase, landing_step, start_landing
-from sitl.autopilot.control.laws import AttitudeState, TecsOutput, TecsState
+from sitl.autopilot.control.limits import clip
 from sitl.autopilot.control.takeoff import (
     TakeoffPhase,
     TakeoffState,
@@ -51,6 +56,7 @@ from sitl.autopilot.control.takeoff import (
     wheel_height_m,
     wrap_pi,
 )
+from sitl.autopilot.control.tecs import TecsOutput, TecsState, tecs_attitude_step
 from sitl.autopilot.estimator.estimator import Estimate
 from sitl.autopilot.failsafe import FailsafeAction, FailsafeContext, Failsafes
 from sitl.autopilot.mission.executor import (
@@ -385,7 +391,7 @@ class Autopilot:
                 if navigate or held is None or held[0] is not target:
                     held = self._nav_guide = (target, self._guide(target, estimate, position))
                 guide = held[1]  # (the lateral acceleration held between navigations)
-                bank = control.bank_for_lateral_accel_rad(guide.lateral_accel_mps2, estimate, p)
+                bank = bank_for_lateral_accel_rad(guide.lateral_accel_mps2, estimate, p)
                 alt_cmd = target.alt_rel_m
             else:
                 guide, bank, alt_cmd = self._gps_hold(estimate, dt_s)
@@ -398,8 +404,8 @@ class Autopilot:
                 if failsafes.below_floor:
                     bank = 0.0
                     phase = "floor"
-            # control.tecs_step, then control.attitude_step on its pitch and throttle
-            tecs_out, self._tecs, controls, self._attitude = control.tecs_attitude_step(
+            # tecs_step, then attitude_step on its pitch and throttle
+            tecs_out, self._tecs, controls, self._attitude = tecs_attitude_step(
                 alt_cmd,
                 speed_cmd,
                 alt_rel,
@@ -407,7 +413,7 @@ class Autopilot:
                 estimate,
                 self._tecs,
                 self._attitude,
-                control.packed_params(p),
+                p,
                 dt_s,
             )
             pitch = tecs_out[0]  # (.pitch_rad)
@@ -654,7 +660,7 @@ class Autopilot:
         assert self.failsafes.gps_hold is not None
         heading, alt = self.failsafes.gps_hold
         p_radps, q_radps, r_radps = estimate.rates_body_radps
-        speed = max(estimate.airspeed_mps, control.MIN_CONTROL_AIRSPEED_MPS)
+        speed = max(estimate.airspeed_mps, MIN_CONTROL_AIRSPEED_MPS)
         g = STANDARD_GRAVITY_MPS2
         roll = estimate.roll_rad if self._hold_roll_rad is None else self._hold_roll_rad
         pitch = estimate.pitch_rad
@@ -669,12 +675,13 @@ class Autopilot:
         yaw_rate = (q_radps * math.sin(roll) + r_radps * math.cos(roll)) / math.cos(pitch)
         self._hold_heading_rad = yaw = wrap_pi(yaw + yaw_rate * dt_s)
         error = wrap_pi(heading - yaw)
-        rate_cmd = min(
-            max(error / HEADING_HOLD_TIME_CONSTANT_S, -GPS_HOLD_MAX_TURN_RATE_RADPS),
+        rate_cmd = clip(
+            error / HEADING_HOLD_TIME_CONSTANT_S,
+            -GPS_HOLD_MAX_TURN_RATE_RADPS,
             GPS_HOLD_MAX_TURN_RATE_RADPS,
         )
         limit = self.params.takeoff_max_bank_rad
-        wanted = min(max(math.atan(speed * rate_cmd / g), -limit), limit)
+        wanted = clip(math.atan(speed * rate_cmd / g), -limit, limit)
         return None, wanted + (estimate.roll_rad - roll), alt
 
     # --- parts of the step
@@ -836,18 +843,16 @@ class Autopilot:
         if self.mode is Mode.FBWA:
             bank = stick.roll * p.max_bank_rad
             pitch = stick.pitch * (p.pitch_max_rad if stick.pitch > 0.0 else -p.pitch_min_rad)
-            controls, self._attitude = control.attitude_step(
+            controls, self._attitude = attitude_step(
                 bank, pitch, throttle, estimate, self._attitude, p, dt_s
             )
             return controls, None, bank, pitch
         # STABILIZE: wings level and the nose on the horizon, the sticks added on top
-        level, self._attitude = control.attitude_step(
-            0.0, 0.0, throttle, estimate, self._attitude, p, dt_s
-        )
+        level, self._attitude = attitude_step(0.0, 0.0, throttle, estimate, self._attitude, p, dt_s)
         controls = Controls(
-            aileron=min(max(level.aileron + stick.roll, -1.0), 1.0),
-            elevator=min(max(level.elevator + stick.pitch, -1.0), 1.0),
-            rudder=min(max(level.rudder + stick.yaw, -1.0), 1.0),
+            aileron=clip(level.aileron + stick.roll, -1.0, 1.0),
+            elevator=clip(level.elevator + stick.pitch, -1.0, 1.0),
+            rudder=clip(level.rudder + stick.yaw, -1.0, 1.0),
             throttle=level.throttle,
         )
         return controls, None, 0.0, 0.0

@@ -30,14 +30,20 @@ from enum import Enum
 from typing import NamedTuple
 
 from sitl.autopilot.control import guidance
-from sitl.autopilot.control import laws as control
+from sitl.autopilot.control.attitude import (
+    MIN_CONTROL_AIRSPEED_MPS,
+    AttitudeState,
+    attitude_step,
+    bank_for_lateral_accel_rad,
+    roll_step,
+)
 from sitl.autopilot.control.guidance import GuidanceOutput, Vector2
-from sitl.autopilot.control.laws import AttitudeState, TecsOutput, TecsState
 from sitl.autopilot.control.takeoff import (
     LINE_LENGTH_M,
     RunwayLine,
     ground_steering_rudder,
 )
+from sitl.autopilot.control.tecs import TecsOutput, TecsState, tecs_step
 from sitl.autopilot.estimator.estimator import Estimate
 from sitl.autopilot.mission.executor import NavPosition
 from sitl.autopilot.params import AutopilotParams
@@ -129,7 +135,7 @@ def glide_path_alt_rel_m(
 def approach_airspeed_mps(estimate: Estimate, params: AutopilotParams) -> float:
     """The approach CAS as a true airspeed [m/s] (the estimate's TAS/CAS ratio)."""
     ratio = estimate.airspeed_mps / max(estimate.calibrated_airspeed_mps, 1.0)
-    ratio = ratio if estimate.calibrated_airspeed_mps > control.MIN_CONTROL_AIRSPEED_MPS else 1.0
+    ratio = ratio if estimate.calibrated_airspeed_mps > MIN_CONTROL_AIRSPEED_MPS else 1.0
     return params.land_approach_cas_mps * ratio
 
 
@@ -178,7 +184,7 @@ def landing_step(
         and now - state.touchdown_s < p.land_brake_delay_s
     )
     if state.phase in (LandPhase.ROLLOUT, LandPhase.STOPPED) and not holding_nose:
-        aileron, attitude = control.roll_step(0.0, estimate, attitude, p, dt_s)
+        aileron, attitude = roll_step(0.0, estimate, attitude, p, dt_s)
         braking = True
         controls = Controls(
             aileron=aileron,
@@ -197,7 +203,7 @@ def landing_step(
     guide = guidance.l1_leg(
         position.ne, (vn, ve), start, far_end, p.l1_period_s, p.l1_damping, estimate.heading_rad
     )
-    bank = control.bank_for_lateral_accel_rad(guide.lateral_accel_mps2, estimate, p)
+    bank = bank_for_lateral_accel_rad(guide.lateral_accel_mps2, estimate, p)
     if height < LOW_BANK_FLARE_HEIGHTS * p.land_flare_height_m:
         bank = min(max(bank, -p.land_max_bank_rad), p.land_max_bank_rad)
 
@@ -207,10 +213,10 @@ def landing_step(
         # the path's descent rate fed forward: TECS's demand (h_cmd - h) / tau gets it
         lead = ground_speed * math.tan(p.land_glide_slope_rad) if on_path else 0.0
         tecs_alt = alt_cmd - lead * p.tecs_height_time_constant_s
-        tecs_out, tecs_state = control.tecs_step(
+        tecs_out, tecs_state = tecs_step(
             tecs_alt, speed_cmd, position.alt_rel_m, estimate, tecs_state, p, dt_s
         )
-        controls, attitude = control.attitude_step(
+        controls, attitude = attitude_step(
             bank, tecs_out.pitch_rad, tecs_out.throttle, estimate, attitude, p, dt_s
         )
         return LandingOutput(
@@ -232,9 +238,7 @@ def landing_step(
     state = state._replace(flare_integrator_rad=integrator)
     if holding_nose:
         bank = 0.0
-    controls, attitude = control.attitude_step(
-        bank, pitch_cmd, p.throttle_min, estimate, attitude, p, dt_s
-    )
+    controls, attitude = attitude_step(bank, pitch_cmd, p.throttle_min, estimate, attitude, p, dt_s)
     if holding_nose:
         controls = replace(
             controls, rudder=ground_steering_rudder(state.line, position.ne, estimate, p)

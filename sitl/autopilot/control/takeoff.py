@@ -26,9 +26,13 @@ from enum import Enum
 from typing import NamedTuple
 
 from sitl.autopilot.control import guidance
-from sitl.autopilot.control import laws as control
+from sitl.autopilot.control.attitude import (
+    AttitudeState,
+    attitude_step,
+    bank_for_lateral_accel_rad,
+    roll_step,
+)
 from sitl.autopilot.control.guidance import Vector2
-from sitl.autopilot.control.laws import AttitudeState
 from sitl.autopilot.estimator.estimator import Estimate
 from sitl.autopilot.mission.executor import TAKEOFF_ALT_TOLERANCE_M, NavPosition
 from sitl.autopilot.params import AutopilotParams
@@ -206,7 +210,7 @@ def takeoff_step(
         state = state._replace(phase=TakeoffPhase.CLIMB, rotated_at_s=now)
     if state.phase is TakeoffPhase.ROLL:
         state = state.on_the_roll(position)
-        aileron, attitude = control.roll_step(0.0, estimate, attitude, p, dt_s)
+        aileron, attitude = roll_step(0.0, estimate, attitude, p, dt_s)
         rudder = ground_steering_rudder(state.line, position.ne, estimate, p)
         controls = Controls(
             aileron=aileron,
@@ -234,13 +238,11 @@ def takeoff_step(
         p.l1_damping,
         estimate.heading_rad,
     )
-    bank = control.bank_for_lateral_accel_rad(guide.lateral_accel_mps2, estimate, p)
+    bank = bank_for_lateral_accel_rad(guide.lateral_accel_mps2, estimate, p)
     bank = min(max(bank, -p.takeoff_max_bank_rad), p.takeoff_max_bank_rad)
     if on_wheels:
         bank = 0.0
-    controls, attitude = control.attitude_step(
-        bank, pitch_cmd, p.throttle_max, estimate, attitude, p, dt_s
-    )
+    controls, attitude = attitude_step(bank, pitch_cmd, p.throttle_max, estimate, attitude, p, dt_s)
     if on_wheels:
         controls = replace(
             controls, rudder=ground_steering_rudder(state.line, position.ne, estimate, p)
