@@ -1,15 +1,24 @@
-"""The autopilot's loops have the right signs, limits and anti-windup."""
+"""The autopilot's loops have the right signs, numbers, limits and anti-windup.
+
+sitl.autopilot.control: the clip and the integrator (limits), the inner loops
+(attitude), TECS (tecs) and the params array the laws read (law_params).
+"""
 
 import math
-from dataclasses import replace
+import random
+from dataclasses import astuple, replace
 
-import numpy as np
 import pytest
 
-from sitl.autopilot.control import laws as control
-from sitl.autopilot.control.laws import AttitudeState, TecsState
+from sitl.autopilot.control import attitude as control
+from sitl.autopilot.control import tecs as energy
+from sitl.autopilot.control.attitude import AttitudeState
+from sitl.autopilot.control.law_params import LAW_PARAMS, law_params
+from sitl.autopilot.control.limits import clip, integrate
+from sitl.autopilot.control.tecs import TecsState
 from sitl.autopilot.estimator.estimator import Estimate
 from sitl.autopilot.params import BOOK_C172_PARAMS, C172_PARAMS, AutopilotParams, params_for
+from sitl.constants import STANDARD_GRAVITY_MPS2
 
 P = C172_PARAMS
 DT = 0.004
@@ -75,8 +84,10 @@ def test_integrators_clip_and_do_not_wind_up_at_a_saturated_output():
 
 def test_rudder_coordinates_a_turn_and_damps_yaw():
     bank = math.radians(30.0)
-    r_turn = control.coordinated_yaw_rate_radps(estimate(roll_rad=bank))
+    r_turn = control.coordinated_yaw_rate_radps(math.tan(bank), math.cos(0.06), 50.0)
     assert r_turn == pytest.approx(9.80665 * math.tan(bank) * math.cos(0.06) / 50.0)
+    slow = control.coordinated_yaw_rate_radps(math.tan(bank), 1.0, 2.0)  # on the ground
+    assert slow == pytest.approx(9.80665 * math.tan(bank) / control.MIN_CONTROL_AIRSPEED_MPS)
     # banked right but not yet yawing: rudder right (nose right) to help the turn
     assert control.rudder_step(0.0, estimate(roll_rad=bank), P) > 0.0
     # yawing right, wings level: rudder left
@@ -97,7 +108,7 @@ def test_lateral_acceleration_and_course_to_bank_within_the_limit():
 
 def tecs(alt_cmd=2000.0, speed_cmd=50.0, **overrides):
     e = estimate(**overrides)
-    return control.tecs_step(alt_cmd, speed_cmd, e.alt_msl_m, e, TecsState(), P, DT)[0]
+    return energy.tecs_step(alt_cmd, speed_cmd, e.alt_msl_m, e, TecsState(), P, DT)[0]
 
 
 def test_tecs_on_condition_holds_the_trim():
@@ -143,7 +154,7 @@ def test_tecs_integrators_remove_a_steady_energy_error():
     e = estimate(airspeed_mps=49.0)  # 1 m/s slow and never changing
     throttles = []
     for _ in range(2500):
-        out, state = control.tecs_step(2000.0, 50.0, 2000.0, e, state, P, DT)
+        out, state = energy.tecs_step(2000.0, 50.0, 2000.0, e, state, P, DT)
         throttles.append(out.throttle)
     assert throttles[-1] > throttles[100] > P.trim_throttle
 
@@ -161,9 +172,6 @@ def test_params_per_profile_and_validation():
     assert isinstance(C172_PARAMS, AutopilotParams)
 
 
-# --- the flat (inlined) steps against the readable helpers, bit for bit
-
-
 def same_bits(a: float, b: float) -> bool:
     """Equal as IEEE doubles: the same value and sign of zero, or both NaN."""
     if math.isnan(a) or math.isnan(b):
@@ -171,143 +179,130 @@ def same_bits(a: float, b: float) -> bool:
     return a == b and math.copysign(1.0, a) == math.copysign(1.0, b)
 
 
-def reference_attitude(bank_cmd, pitch_cmd, throttle, e, state, p, dt):
-    """attitude_step written with _clip and _integrate (the loops' readable form)."""
-    clip, integrate = control._clip, control._integrate
-    error = bank_cmd - e.roll_rad
-    raw = p.roll_kp * error + state.roll_integrator - p.roll_kd * e.rates_body_radps[0]
-    aileron = clip(raw, -1.0, 1.0)
-    roll_i = integrate(
-        state.roll_integrator, p.roll_ki * error * dt, raw, -1.0, 1.0, p.roll_integrator_max
-    )
-    bank = control._bank_for_compensation(e)
-    error = pitch_cmd - e.pitch_rad
-    raw = (
-        p.trim_elevator
-        + p.pitch_kp * error
-        + state.pitch_integrator
-        - p.pitch_kd * e.rates_body_radps[1]
-        + p.pitch_turn_ff * (1.0 / math.cos(bank) - 1.0)
-    )
-    elevator = clip(raw, -1.0, 1.0)
-    pitch_i = integrate(
-        state.pitch_integrator, p.pitch_ki * error * dt, raw, -1.0, 1.0, p.pitch_integrator_max
-    )
-    r_error = e.rates_body_radps[2] - control.coordinated_yaw_rate_radps(e)
-    rudder = clip(-p.yaw_damper_kd * r_error + p.rudder_aileron_ff * aileron, -1.0, 1.0)
-    surfaces = (aileron, elevator, rudder, clip(throttle, p.throttle_min, p.throttle_max))
-    return surfaces, (roll_i, pitch_i)
+def test_clip_limits_passes_nan_and_keeps_the_sign_of_zero():
+    assert clip(2.0, -1.0, 1.0) == 1.0 and clip(-2.0, -1.0, 1.0) == -1.0
+    assert clip(0.25, -1.0, 1.0) == 0.25 and clip(5.0, 0.0, math.inf) == 5.0
+    assert math.isnan(clip(math.nan, -1.0, 1.0))
+    assert same_bits(clip(-0.0, 0.0, 1.0), -0.0)  # equal to the limit: not replaced
+    assert same_bits(clip(0.0, -1.0, -0.0), 0.0)
+    assert clip(1.0, 2.0, 0.5) == 0.5  # crossed limits: the upper one wins
 
 
-def reference_tecs(alt_cmd, speed_cmd, alt, e, state, p, dt):
-    """tecs_step written with _clip and _integrate: (outputs, new state)."""
-    clip, integrate, g = control._clip, control._integrate, control.STANDARD_GRAVITY_MPS2
-    airspeed, w = e.airspeed_mps, p.tecs_speed_filter_radps
-    v_f = airspeed if state.airspeed_filtered_mps is None else state.airspeed_filtered_mps
-    v_rate = state.airspeed_rate_mps2
-    residual = airspeed - v_f
-    v_f += (v_rate + 2.0 * w * residual) * dt
-    v_rate += w * w * residual * dt
-    speed = max(v_f, control.MIN_CONTROL_AIRSPEED_MPS)
-    climb_dem = clip(
-        (alt_cmd - alt) / p.tecs_height_time_constant_s,
-        -p.tecs_max_sink_rate_mps,
-        p.tecs_max_climb_rate_mps,
-    )
-    speed_cmd = clip(speed_cmd, p.min_airspeed_mps, p.max_airspeed_mps)
-    accel_dem = clip(
-        (speed_cmd - v_f) / p.tecs_speed_time_constant_s,
-        -p.tecs_max_accel_mps2,
-        p.tecs_max_accel_mps2,
-    )
-    spe_dem, ske_dem = g * climb_dem, speed * accel_dem
-    spe, ske = g * -e.velocity_ned_mps[2], speed * v_rate
-    ste_dem = spe_dem + ske_dem
-    ste_error = ste_dem - (spe + ske)
-    turn = 1.0 / math.cos(control._bank_for_compensation(e)) ** 2 - 1.0
-    raw = (
-        p.trim_throttle
-        + p.tecs_throttle_ff * ste_dem
-        + p.tecs_throttle_kp * ste_error
-        + state.throttle_integrator
-        + p.tecs_turn_throttle_ff * turn
-    )
-    under = airspeed < p.min_airspeed_mps
-    if under:
-        raw = p.throttle_max
-    throttle = clip(raw, p.throttle_min, p.throttle_max)
-    throttle_i = integrate(
-        state.throttle_integrator,
-        p.tecs_throttle_ki * ste_error * dt,
-        raw,
-        p.throttle_min,
-        p.throttle_max,
-        1.0,
-    )
-    weight = 2.0 if under else p.tecs_speed_weight
-    seb_dem = spe_dem * (2.0 - weight) - ske_dem * weight
-    seb_error = seb_dem - (spe * (2.0 - weight) - ske * weight)
-    gain = 1.0 / (g * speed)
-    pitch_i = state.pitch_integrator_rad
-    if pitch_i is None:
-        pitch_i = e.pitch_rad - gain * seb_dem
-    raw = pitch_i + gain * (seb_dem + p.tecs_pitch_damping * seb_error)
-    pitch = clip(raw, p.pitch_min_rad, p.pitch_max_rad)
-    pitch_i = integrate(
-        pitch_i,
-        p.tecs_pitch_ki * gain * seb_error * dt,
-        raw,
-        p.pitch_min_rad,
-        p.pitch_max_rad,
-        p.pitch_max_rad - p.pitch_min_rad,
-    )
-    out = (pitch, throttle, climb_dem, accel_dem, ste_error, seb_error)
-    return out, (throttle_i, pitch_i, v_f, v_rate)
+def test_integrate_adds_clips_and_does_not_wind_up():
+    assert integrate(0.1, 0.05, 0.0, -1.0, 1.0, 1.0) == pytest.approx(0.15)
+    assert integrate(0.1, 0.5, 0.0, -1.0, 1.0, 0.3) == 0.3  # its own limit
+    assert integrate(0.1, -0.5, 0.0, -1.0, 1.0, 0.3) == -0.3
+    # the output at a limit: frozen while the increment pushes further, free back
+    assert integrate(0.1, 0.05, 1.0, -1.0, 1.0, 1.0) == 0.1
+    assert integrate(0.1, 0.05, 1.5, -1.0, 1.0, 1.0) == 0.1
+    assert integrate(0.1, -0.05, 1.5, -1.0, 1.0, 1.0) == pytest.approx(0.05)
+    assert integrate(0.1, -0.05, -1.0, -1.0, 1.0, 1.0) == 0.1
+    assert integrate(0.1, 0.05, -1.0, -1.0, 1.0, 1.0) == pytest.approx(0.15)
 
 
-def random_cases(n=400, seed=11):
-    """Estimates, commands and states over and beyond every limit, some NaN and -0.0."""
-    rng = np.random.default_rng(seed)
-    special = (math.nan, -0.0, 0.0, math.radians(60.0), -math.radians(60.0), 1.0, -1.0)
-    for k in range(n):
-        pick = lambda scale: (  # noqa: E731
-            special[rng.integers(len(special))] if rng.random() < 0.1 else rng.normal(0.0, scale)
-        )
+def test_roll_and_pitch_loops_give_their_pid_numbers():
+    e = estimate(rates_body_radps=(0.2, -0.1, 0.0))
+    state = AttitudeState(0.01, -0.02)
+    aileron, new = control.roll_step(0.1, e, state, P, DT)
+    assert aileron == pytest.approx(P.roll_kp * 0.1 + 0.01 - P.roll_kd * 0.2)
+    assert new == (pytest.approx(0.01 + P.roll_ki * 0.1 * DT), -0.02)
+    bank = math.radians(70.0)  # beyond the compensated band: the feed-forward stops at 60 deg
+    elevator, new = control.pitch_step(0.16, estimate(roll_rad=bank), state, P, DT)
+    want = P.trim_elevator + P.pitch_kp * 0.1 - 0.02 + P.pitch_turn_ff * (2.0 - 1.0)
+    assert elevator == pytest.approx(want)
+    assert new == (0.01, pytest.approx(-0.02 + P.pitch_ki * 0.1 * DT))
+    assert control.compensated_bank_rad(bank) == control.MAX_COMPENSATED_BANK_RAD
+    assert control.compensated_bank_rad(-bank) == -control.MAX_COMPENSATED_BANK_RAD
+
+
+def test_attitude_step_is_the_three_loops_and_the_throttle_clipped():
+    rng = random.Random(5)
+    for _ in range(200):
         e = estimate(
-            roll_rad=pick(1.0),
-            pitch_rad=pick(0.3),
-            rates_body_radps=(pick(0.5), pick(0.5), pick(0.5)),
-            velocity_ned_mps=(50.0, 0.0, pick(5.0)),
-            airspeed_mps=abs(pick(30.0)) + (0.0 if k % 7 == 0 else 20.0),
+            roll_rad=rng.uniform(-1.5, 1.5),
+            pitch_rad=rng.uniform(-0.5, 0.5),
+            rates_body_radps=tuple(rng.uniform(-1.0, 1.0) for _ in range(3)),
+            airspeed_mps=rng.uniform(0.0, 70.0),
         )
-        attitude = AttitudeState(pick(0.3), pick(0.3))
-        tecs_state = (
-            TecsState()
-            if k % 5 == 0
-            else TecsState(pick(0.5), pick(0.3), 40.0 + pick(10.0), pick(1.0))
-        )
-        yield e, (pick(1.0), pick(0.5), 0.5 + pick(1.0)), attitude, tecs_state, pick(100.0)
+        state = AttitudeState(rng.uniform(-0.3, 0.3), rng.uniform(-0.3, 0.3))
+        bank, pitch, throttle = rng.uniform(-1, 1), rng.uniform(-0.5, 0.5), rng.uniform(-1, 2)
+        controls, new = control.attitude_step(bank, pitch, throttle, e, state, P, DT)
+        aileron, rolled = control.roll_step(bank, e, state, P, DT)
+        elevator, pitched = control.pitch_step(pitch, e, state, P, DT)
+        rudder = control.rudder_step(aileron, e, P)
+        flown = min(max(throttle, P.throttle_min), P.throttle_max)
+        assert astuple(controls) == (aileron, elevator, rudder, flown, 0.0)
+        assert new == (rolled.roll_integrator, pitched.pitch_integrator)
 
 
-def test_attitude_and_tecs_steps_are_their_readable_forms_bit_for_bit():
-    for e, (bank, pitch, throttle), attitude, tecs_state, alt_error in random_cases():
-        controls, new_attitude = control.attitude_step(bank, pitch, throttle, e, attitude, P, DT)
-        surfaces, integrators = reference_attitude(bank, pitch, throttle, e, attitude, P, DT)
-        got = (controls.aileron, controls.elevator, controls.rudder, controls.throttle)
-        assert all(map(same_bits, got, surfaces)), (e, bank, pitch, attitude)
-        assert all(map(same_bits, new_attitude, integrators))
-        # the single loops: the same bits as the combined step
-        aileron, roll_state = control.roll_step(bank, e, attitude, P, DT)
-        elevator, pitch_state = control.pitch_step(pitch, e, attitude, P, DT)
-        assert same_bits(aileron, surfaces[0]) and same_bits(elevator, surfaces[1])
-        assert same_bits(roll_state.roll_integrator, integrators[0])
-        assert same_bits(pitch_state.pitch_integrator, integrators[1])
-        assert same_bits(control.rudder_step(aileron, e, P), surfaces[2])
-        out, new_state = control.tecs_step(
-            2000.0 + alt_error, 50.0 + bank * 20.0, 2000.0, e, tecs_state, P, DT
+def test_tecs_first_step_numbers():
+    # 1 m low at the commanded speed, level: the climb demand and its energy rate
+    out, state = energy.tecs_step(2001.0, 50.0, 2000.0, estimate(), TecsState(), P, DT)
+    g, climb = STANDARD_GRAVITY_MPS2, 1.0 / P.tecs_height_time_constant_s
+    assert out.climb_rate_demand_mps == pytest.approx(climb)
+    assert out.airspeed_rate_demand_mps2 == 0.0
+    assert out.total_energy_rate_error_wpkg == pytest.approx(g * climb)
+    throttle = P.trim_throttle + (P.tecs_throttle_ff + P.tecs_throttle_kp) * g * climb
+    assert out.throttle == pytest.approx(throttle)
+    # the pitch integrator starts at the pitch less the feed-forward: what is left is
+    # the damping of the balance rate error
+    balance = g * climb * (2.0 - P.tecs_speed_weight)
+    assert out.balance_rate_error_wpkg == pytest.approx(balance)
+    assert out.pitch_rad == pytest.approx(0.06 + P.tecs_pitch_damping * balance / (g * 50.0))
+    assert state.pitch_integrator_rad == pytest.approx(
+        0.06 - balance / (g * 50.0) + P.tecs_pitch_ki * balance / (g * 50.0) * DT
+    )
+    assert state.airspeed_filtered_mps == 50.0 and state.airspeed_rate_mps2 == 0.0
+    assert state.throttle_integrator == pytest.approx(P.tecs_throttle_ki * g * climb * DT)
+
+
+def test_tecs_integrators_do_not_wind_up_at_the_limits():
+    # far too low and too slow: the raw throttle sits above full, step after step
+    state = TecsState()
+    for _ in range(500):
+        out, state = energy.tecs_step(9000.0, 70.0, 2000.0, estimate(), state, P, DT)
+        assert out.throttle == P.throttle_max
+    assert state.throttle_integrator == 0.0
+    # the pitch integrator already above the pitch limit and a climb asked: it stays
+    high = TecsState(0.0, P.pitch_max_rad + 0.2, 50.0, 0.0)
+    out, state = energy.tecs_step(2050.0, 50.0, 2000.0, estimate(), high, P, DT)
+    assert out.pitch_rad == P.pitch_max_rad
+    assert out.balance_rate_error_wpkg > 0.0 and state.pitch_integrator_rad == high[1]
+
+
+def test_tecs_attitude_step_is_tecs_step_then_attitude_step():
+    rng = random.Random(3)
+    for _ in range(200):
+        e = estimate(
+            roll_rad=rng.uniform(-1.5, 1.5),
+            pitch_rad=rng.uniform(-0.5, 0.5),
+            rates_body_radps=tuple(rng.uniform(-1.0, 1.0) for _ in range(3)),
+            velocity_ned_mps=(50.0, 0.0, rng.uniform(-10.0, 10.0)),
+            airspeed_mps=rng.uniform(0.0, 70.0),
         )
-        want_out, want_state = reference_tecs(
-            2000.0 + alt_error, 50.0 + bank * 20.0, 2000.0, e, tecs_state, P, DT
+        tecs_state = TecsState(
+            rng.uniform(-1.2, 1.2),
+            None if rng.random() < 0.2 else rng.uniform(-0.5, 0.5),
+            None if rng.random() < 0.2 else rng.uniform(0.0, 70.0),
+            rng.uniform(-3.0, 3.0),
         )
-        assert all(map(same_bits, out, want_out)), (e, tecs_state)
-        assert all(map(same_bits, new_state, want_state))
+        attitude = AttitudeState(rng.uniform(-0.5, 0.5), rng.uniform(-0.5, 0.5))
+        alt, speed, bank = rng.uniform(0.0, 500.0), rng.uniform(20.0, 70.0), rng.uniform(-1, 1)
+        alt_cmd = alt + rng.uniform(-300.0, 300.0)
+        out, new_tecs = energy.tecs_step(alt_cmd, speed, alt, e, tecs_state, P, DT)
+        controls, new_attitude = control.attitude_step(
+            bank, out.pitch_rad, out.throttle, e, attitude, P, DT
+        )
+        both = energy.tecs_attitude_step(alt_cmd, speed, alt, bank, e, tecs_state, attitude, P, DT)
+        assert both == (out, new_tecs, controls, new_attitude)
+        assert [type(x) for x in both] == [type(x) for x in (out, new_tecs, controls, attitude)]
+
+
+def test_law_params_follow_the_params_names():
+    array = law_params(C172_PARAMS)
+    assert len(array) == len(LAW_PARAMS)
+    for i, name in enumerate(LAW_PARAMS):
+        assert array[i] == getattr(C172_PARAMS, name)
+    assert law_params(C172_PARAMS) is array  # the same params: the same array
+    other = law_params(replace(C172_PARAMS, roll_kp=1.0))
+    assert other[LAW_PARAMS.index("roll_kp")] == 1.0

@@ -1,9 +1,7 @@
 """The in-process loop's fused fast paths give the bits of the readable steps they replace.
 
-sitl.autopilot.control.laws.tecs_attitude_step (one kernel for tecs_step then
-attitude_step), control._controls (a Controls built without the frozen dataclass's
-__init__), the log row's _truth_angles (quaternion_to_euler and wrap_pi in one
-call) and the estimator's fused handler kernels (_airspeeds, _correct_baro,
+The log row's _truth_angles (quaternion_to_euler and wrap_pi in one call) and the
+estimator's fused handler kernels (_airspeeds, _correct_baro,
 _correct_gps, _gps_gravity, _air_data_step, _air_velocity), each against the
 calls it stands for, on seeded random inputs that reach the limits and saturations.
 Equality is to the bit (float.hex), not within a tolerance. The flights themselves
@@ -12,22 +10,14 @@ golden tlog (tests/test_replay.py).
 """
 
 import math
-import pickle
 import random
-from dataclasses import astuple
 
 import numpy as np
-import pytest
 
 from sitl import frames
-from sitl.autopilot.control import laws as control
-from sitl.autopilot.control.laws import AttitudeState, TecsState
 from sitl.autopilot.estimator import estimator
-from sitl.autopilot.estimator.estimator import Estimate
 from sitl.autopilot.flight.loop import _truth_angles
-from sitl.autopilot.params import C172_PARAMS
 from sitl.environment import atmosphere
-from sitl.model.state import Controls
 
 SEED = 3
 N_CASES = 3000  # per test: a second or so each
@@ -62,81 +52,6 @@ def test_truth_angles_are_quaternion_to_euler_and_wrap_pi_to_the_bit():
         roll, pitch, heading = frames.quaternion_to_euler(*q)
         expected = (roll, pitch, heading, frames.wrap_pi(heading_est - heading))
         assert bits(_truth_angles(*q, heading_est)) == bits(expected)
-
-
-def test_controls_built_directly_equal_the_dataclass():
-    built, made = control._controls(0.1, -0.2, 0.3, 0.4), Controls(0.1, -0.2, 0.3, 0.4)
-    assert built == made and hash(built) == hash(made) and repr(built) == repr(made)
-    assert astuple(built) == astuple(made) == (0.1, -0.2, 0.3, 0.4, 0.0)
-    assert pickle.loads(pickle.dumps(built)) == made
-    assert built.float32() == made.float32()
-    with pytest.raises(AttributeError):  # still frozen
-        built.aileron = 1.0  # type: ignore[misc]
-
-
-def random_estimate(rng: random.Random) -> Estimate:
-    roll = rng.uniform(-1.6, 1.6)  # beyond the compensated band now and then
-    pitch = rng.uniform(-0.6, 0.6)
-    heading = rng.uniform(-math.pi, math.pi)
-    airspeed = rng.choice((rng.uniform(0.0, 80.0), rng.uniform(25.0, 60.0)))
-    return Estimate(
-        time_s=rng.uniform(0.0, 100.0),
-        quaternion=frames.euler_to_quaternion(roll, pitch, heading),
-        roll_rad=roll,
-        pitch_rad=pitch,
-        heading_rad=heading,
-        rates_body_radps=tuple(rng.uniform(-1.0, 1.0) for _ in range(3)),  # type: ignore[arg-type]
-        lat_deg=35.0,
-        lon_deg=-106.0,
-        alt_msl_m=2000.0,
-        north_m=0.0,
-        east_m=0.0,
-        velocity_ned_mps=(rng.uniform(-50, 50), rng.uniform(-50, 50), rng.uniform(-15, 15)),
-        airspeed_mps=airspeed,
-        calibrated_airspeed_mps=airspeed,
-        gps_ok=True,
-    )
-
-
-def test_tecs_attitude_step_is_tecs_step_then_attitude_step_to_the_bit():
-    rng = random.Random(SEED)
-    params = C172_PARAMS
-    packed = control.fused_params(params)
-    for _ in range(N_CASES):
-        estimate = random_estimate(rng)
-        tecs_state = TecsState(
-            rng.uniform(-1.2, 1.2),
-            None if rng.random() < 0.2 else rng.uniform(-0.5, 0.5),
-            None if rng.random() < 0.2 else rng.uniform(0.0, 70.0),
-            rng.uniform(-3.0, 3.0),
-        )
-        attitude_state = AttitudeState(rng.uniform(-0.5, 0.5), rng.uniform(-0.5, 0.5))
-        alt_m = rng.uniform(0.0, 500.0)
-        alt_cmd = alt_m + rng.choice((0.0, rng.uniform(-300.0, 300.0)))
-        speed_cmd = rng.uniform(20.0, 70.0)
-        bank_cmd = rng.uniform(-1.0, 1.0)
-        dt = rng.choice((0.02, 0.004, rng.uniform(0.0, 0.1)))
-        tecs_out, new_tecs = control.tecs_step(
-            alt_cmd, speed_cmd, alt_m, estimate, tecs_state, params, dt
-        )
-        controls, new_attitude = control.attitude_step(
-            bank_cmd, tecs_out.pitch_rad, tecs_out.throttle, estimate, attitude_state, params, dt
-        )
-        fused = control.tecs_attitude_step(
-            alt_cmd, speed_cmd, alt_m, bank_cmd, estimate, tecs_state, attitude_state, packed, dt
-        )
-        assert bits(fused[0]) == bits(tecs_out)
-        assert bits(fused[1]) == bits(new_tecs)
-        assert bits(astuple(fused[2])) == bits(astuple(controls))
-        assert bits(fused[3]) == bits(new_attitude)
-        assert type(fused[0]) is type(tecs_out) and type(fused[1]) is type(new_tecs)
-
-
-def test_fused_params_follow_the_params_names():
-    packed = control.fused_params(C172_PARAMS)
-    assert len(packed) == len(control.FUSED_PARAMS)
-    for i, name in enumerate(control.FUSED_PARAMS):
-        assert packed[i] == getattr(C172_PARAMS, name)
 
 
 def test_airspeed_kernel_is_the_atmosphere_functions_to_the_bit():
