@@ -73,5 +73,5 @@ def direct_init(cls: type[T]) -> type[T]:
     init = _generated(cls, "__init__", create=False)
     init.__qualname__ = f"{cls.__qualname__}.__init__"
     init.__doc__ = f"Store the fields of a {cls.__name__}."
-    cls.__init__ = init  # type: ignore[misc]
+    setattr(cls, "__init__", init)  # noqa: B010  (mypy refuses assigning a method)
     return cls
