@@ -114,7 +114,7 @@ FLOOR_MODES = frozenset({Mode.AUTO, Mode.RTL, Mode.LOITER, Mode.GUIDED})
 # (module-level names for the update's hot path: a global look-up, not two attributes)
 _atan2, _hypot = math.atan2, math.hypot
 _LAND = NavKind.LAND
-# A named tuple built from a tuple of all its fields, at half the cost of calling the class.
+# A named tuple built from a tuple of all its fields (as the named tuple's own _make does).
 _new_tuple = tuple.__new__
 
 
