@@ -17,11 +17,11 @@ The outer loops' bank demand: a lateral acceleration [m/s^2] (from L1 guidance) 
 course error -> bank, within the maximum bank. Frames: Euler angles and body rates
 are those of ``Estimate`` (FRD, NED).
 
-The laws are kernels on the params as one array (``P``: sitl.autopilot.control.
-law_params); ``roll_step``, ``pitch_step``, ``rudder_step`` and ``attitude_step``
-(all three and the throttle's clip) call them on an ``Estimate``. The cosine and
-tangent of the angles are taken in Python and passed in, so a law gives the same
-bits compiled or not.
+The laws are kernels on the params as one array (``P``, from ``law_params``);
+``roll_step``, ``pitch_step``, ``rudder_step`` and ``attitude_step`` (all three and
+the throttle's clip) call them on an ``Estimate``. The cosine and tangent of the
+angles are taken in Python and passed in, so a law gives the same bits compiled or
+not.
 """
 
 import math

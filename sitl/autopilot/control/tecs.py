@@ -7,10 +7,10 @@ the throttle, the energy balance rate g h' - V V' by the pitch. Its memory is an
 explicit, immutable state (``TecsState``); its integrators have the anti-windup of
 sitl.autopilot.control.limits. The vertical speed is -v_down of the ``Estimate``.
 
-The law is a kernel on the params as one array (``P``: sitl.autopilot.control.
-law_params). ``tecs_step`` calls it on an ``Estimate``; ``tecs_attitude_step`` calls
-it and then the inner loops (sitl.autopilot.control.attitude) on its pitch and
-throttle, in one kernel.
+The law is a kernel on the params as one array (``P``, from ``law_params``).
+``tecs_step`` calls it on an ``Estimate``; ``tecs_attitude_step`` calls it and then
+the inner loops (sitl.autopilot.control.attitude) on its pitch and throttle, in one
+kernel.
 """
 
 import math
