@@ -41,7 +41,6 @@ from typing import TYPE_CHECKING, Any, Generic, TypeVar
 import numpy as np
 
 from sitl.compile.jit import kernel
-from sitl.frozen import reading_factory as reading_factory  # sitl.sensors' readings use it
 from sitl.model.truth import Truth
 
 if TYPE_CHECKING:
