@@ -24,15 +24,13 @@ time, the simulation's is not this module's business.
 """
 
 import errno
-import os
 import socket
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
-os.environ.setdefault("MAVLINK20", "1")
-from pymavlink.dialects.v20 import ardupilotmega as mavlink
+from bridge.mavlink.dialect import mavlink
 
 if TYPE_CHECKING:
     from bridge.mavlink.signing import Signer

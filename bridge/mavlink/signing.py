@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from bridge.mavlink.endpoints import mavlink
+from bridge.mavlink.dialect import mavlink
 
 KEY_BYTES = 32  # MAVLink 2 signing: a 256-bit secret key
 KEY_HEX_DIGITS = 2 * KEY_BYTES

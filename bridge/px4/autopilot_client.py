@@ -39,7 +39,6 @@ flies its own (float64) copy of them: 1e-5 apart (any log column) after 40 s.
 
 import json
 import math
-import os
 import select
 import socket
 import time
@@ -50,9 +49,7 @@ from typing import IO, Any
 
 import numpy as np
 
-os.environ.setdefault("MAVLINK20", "1")
-from pymavlink.dialects.v20 import common as mavlink
-
+from bridge.mavlink.dialect import mavlink
 from bridge.mavlink.link_parts import Counters, FrameBuffer
 from bridge.px4.hil_decode import (
     HilDecodeError,

@@ -7,8 +7,8 @@ frame is one precompiled ``struct.Struct`` pack of the payload, pymavlink's own
 framing (MAVLink 2: trailing zero bytes of the payload stripped, header, CRC-16/
 MCRF4XX over header and payload plus the message's CRC_EXTRA) and nothing else:
 byte for byte pymavlink's output (tests/test_hil_codec.py). The layouts (message
-id, CRC_EXTRA, wire order of the fields, array lengths) are read from pymavlink's
-``common`` dialect classes, never copied. Signed links are not handled here: the
+id, CRC_EXTRA, wire order of the fields, array lengths) are read from the
+dialect's classes (bridge.mavlink.dialect), never copied. Signed links are not handled here: the
 caller uses pymavlink for them.
 
 The CRC is CRC-16/MCRF4XX (MAVLink's "X.25"), the reflected form of CRC-16/CCITT
@@ -18,14 +18,12 @@ is the one implementation of it in the bridge (bridge.px4.hil_decode uses it too
 """
 
 import binascii
-import os
 import struct
 from collections.abc import Mapping, Sequence
 from operator import itemgetter
 from typing import Any
 
-os.environ.setdefault("MAVLINK20", "1")
-from pymavlink.dialects.v20 import common as mavlink
+from bridge.mavlink.dialect import mavlink
 
 MAVLINK2_MAGIC = 0xFD  # MAVLink 2 start-of-frame
 HEADER = struct.Struct("<BBBBBBBHB")  # magic, len, incompat, compat, seq, sys, comp, id

@@ -17,16 +17,13 @@ the checksum is bridge.px4.hil_codec's ``x25_crc`` (the bridge has one).
 """
 
 import math
-import os
 import struct
 from collections import namedtuple
 from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
-os.environ.setdefault("MAVLINK20", "1")
-from pymavlink.dialects.v20 import common as mavlink
-
+from bridge.mavlink.dialect import mavlink
 from bridge.px4.hil_codec import x25_crc
 from bridge.px4.hil_messages import (
     KELVIN_OFFSET,

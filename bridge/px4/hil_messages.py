@@ -3,7 +3,7 @@
 Each message comes two ways: ``<message>_values`` gives a tuple of its values in
 the order of ``<MESSAGE>_ORDER`` (what bridge.px4.hil_codec.Encoder frames every step,
 no dict built), ``<message>`` the same values as a dict keyed by the field names of
-pymavlink's ``common`` dialect (MAVLink 2), ready for ``mav.<message>_send(**fields)``.
+the ``common`` messages (MAVLink 2), ready for ``mav.<message>_send(**fields)``.
 No sockets here.
 Units on the wire: HIL_SENSOR m/s^2, rad/s, gauss, hPa, deg C; HIL_GPS degE7, mm,
 cm/s, cdeg, eph/epv in cm (PX4 reads them as centimetres); HIL_STATE_QUATERNION

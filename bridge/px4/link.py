@@ -8,8 +8,8 @@ timeout that block on the socket (select), never spin.
 
 One PX4 at a time: a second connection while one is active is closed at once.
 Frames that fail to parse are counted as malformed, messages the link has no use
-for as foreign; both are dropped. pymavlink is imported with MAVLINK20=1 and the
-``common`` dialect (pymavlink.dialects.v20.common).
+for as foreign; both are dropped. The messages are ``common`` ones, framed and
+parsed with bridge.mavlink.dialect (``ardupilotmega``, which includes ``common``).
 
 The lockstep path costs two system calls a step: one ``send`` (every frame due,
 concatenated) and one blocking ``recv_into`` a preallocated buffer with a kernel
@@ -31,9 +31,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
 
-os.environ.setdefault("MAVLINK20", "1")
-from pymavlink.dialects.v20 import common as mavlink
-
+from bridge.mavlink.dialect import mavlink
 from bridge.mavlink.link_parts import Counters, FrameBuffer
 from bridge.px4 import hil_codec
 from bridge.px4.hil_messages import HIL_GPS_ORDER, HIL_SENSOR_ORDER, HIL_STATE_QUATERNION_ORDER

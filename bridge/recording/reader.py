@@ -6,7 +6,6 @@ not a tlog raises TlogError naming the file and byte offset.
 """
 
 import math
-import os
 import struct
 from collections import Counter
 from dataclasses import dataclass, field
@@ -15,9 +14,7 @@ from typing import Any
 
 import numpy as np
 
-os.environ.setdefault("MAVLINK20", "1")
-from pymavlink.dialects.v20 import ardupilotmega as mavlink
-
+from bridge.mavlink.dialect import mavlink
 from bridge.recording.format import (
     CONFIG_PREFIX,
     CONTROL_CHANNELS,

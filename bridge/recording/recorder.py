@@ -59,7 +59,6 @@ hand; the truth, at its rate, through pymavlink).
 
 import json
 import math
-import os
 import re
 import struct
 import time
@@ -68,9 +67,7 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
-os.environ.setdefault("MAVLINK20", "1")
-from pymavlink.dialects.v20 import common as mavlink
-
+from bridge.mavlink.dialect import mavlink
 from bridge.px4.hil_messages import hil_state_quaternion
 from bridge.recording.format import (
     CONFIG_PREFIX,

@@ -14,17 +14,13 @@ ATTITUDE, VFR_HUD) so that a ground station still shows the flight.
 """
 
 import math
-import os
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
 import numpy as np
 
-os.environ.setdefault("MAVLINK20", "1")
-from pymavlink import mavutil
-from pymavlink.dialects.v20 import common as mavlink
-
+from bridge.mavlink.dialect import mavlink, mavutil
 from bridge.recording.format import (
     US_PER_S,
     VEHICLE_SYSTEM_ID,
@@ -331,7 +327,7 @@ def stream_to_gcs(
     _, to_send = gcs_frames(recording)
     if not to_send:
         raise ReplayError(f"{recording.path}: nothing to stream (no vehicle frames, no truth)")
-    connection = mavutil.mavlink_connection(url, source_system=VEHICLE_SYSTEM_ID)
+    connection = mavutil().mavlink_connection(url, source_system=VEHICLE_SYSTEM_ID)
     try:
         first = to_send[0][0]
         wall_start = time.monotonic()

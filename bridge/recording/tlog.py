@@ -14,15 +14,13 @@ resend them unchanged) and ``read_messages`` as pymavlink messages through
 """
 
 import binascii
-import os
 import struct
 from collections.abc import Iterator
 from pathlib import Path
 from types import TracebackType
 from typing import Any, BinaryIO
 
-os.environ.setdefault("MAVLINK20", "1")  # pymavlink: MAVLink 2 dialect modules
-from pymavlink import mavutil
+from bridge.mavlink.dialect import DIALECT, mavutil
 
 TIMESTAMP = struct.Struct(">Q")  # microseconds since the Unix epoch, big-endian
 MAVLINK2_MAGIC = 0xFD
@@ -145,7 +143,7 @@ def read_records(path: str | Path) -> Iterator[tuple[int, bytes]]:
         offset = start + length
 
 
-def read_messages(path: str | Path, dialect: str = "ardupilotmega") -> Iterator[tuple[int, Any]]:
+def read_messages(path: str | Path, dialect: str = DIALECT) -> Iterator[tuple[int, Any]]:
     """Every message of a tlog as pymavlink reads it: (us since the epoch, message).
 
     Through ``mavutil.mavlink_connection`` (the reader of mavlogdump.py and
@@ -154,7 +152,7 @@ def read_messages(path: str | Path, dialect: str = "ardupilotmega") -> Iterator[
     path = Path(path)
     if not path.is_file():
         raise TlogError(f"{path}: no such file")
-    log = mavutil.mavlink_connection(str(path), dialect=dialect, notimestamps=False)
+    log = mavutil().mavlink_connection(str(path), dialect=dialect, notimestamps=False)
     try:
         position = -1
         while True:

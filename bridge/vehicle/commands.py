@@ -12,7 +12,8 @@ level, or above home in the GLOBAL_RELATIVE_ALT frames; NaN keeps the current va
 import math
 from typing import Any, Protocol
 
-from bridge.mavlink.endpoints import Peer, mavlink
+from bridge.mavlink.dialect import mavlink
+from bridge.mavlink.endpoints import Peer
 from bridge.vehicle.mission_protocol import MAX_ALTITUDE_M, MissionProtocol
 from bridge.vehicle.modes import Identity, decode_mode
 from bridge.vehicle.telemetry import ready_to_arm

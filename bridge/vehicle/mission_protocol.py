@@ -33,7 +33,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from typing import Any, ClassVar
 
-from bridge.mavlink.endpoints import Peer, mavlink
+from bridge.mavlink.dialect import mavlink
+from bridge.mavlink.endpoints import Peer
 from sitl.autopilot.control.guidance import LocalFrame
 from sitl.autopilot.mission.executor import Command, MissionItem
 

@@ -20,7 +20,7 @@ reads every one of them into the autopilot's ``Mode`` (None: no such mode here).
 import math
 from dataclasses import dataclass
 
-from bridge.mavlink.endpoints import mavlink
+from bridge.mavlink.dialect import mavlink
 from sitl.autopilot.autopilot import Mode
 
 CUSTOM_MODE_ENABLED = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED  # 1

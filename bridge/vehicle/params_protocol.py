@@ -15,7 +15,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from bridge.mavlink.endpoints import Peer, mavlink
+from bridge.mavlink.dialect import mavlink
+from bridge.mavlink.endpoints import Peer
 from sitl.autopilot.param_table import ParamTable, SetResult
 
 LIST_PER_POLL = 20  # PARAM_VALUEs of a list sent per poll (per tick of the vehicle)

@@ -14,7 +14,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-from bridge.mavlink.endpoints import mavlink
+from bridge.mavlink.dialect import mavlink
 from bridge.vehicle.modes import Identity, base_mode, custom_mode
 from sitl.autopilot.autopilot import Mode
 from sitl.autopilot.control.guidance import LocalFrame

@@ -34,7 +34,8 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
-from bridge.mavlink.endpoints import Endpoint, Peer, mavlink, open_endpoints
+from bridge.mavlink.dialect import mavlink
+from bridge.mavlink.endpoints import Endpoint, Peer, open_endpoints
 from bridge.mavlink.link_parts import Counters
 from bridge.mavlink.signing import Signer, SigningConfig
 from bridge.vehicle import telemetry
