@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from enum import IntFlag
 from typing import Any
 
+from bridge.mavlink.units import UINT16_UNKNOWN, int16, uint16_or_unknown
 from sitl.constants import ISA_SEA_LEVEL_DENSITY_KGPM3
 from sitl.model.truth import Truth
 from sitl.sensors import (
@@ -28,7 +29,7 @@ from sitl.sensors import (
     Reading,
 )
 
-UNKNOWN_U16 = 65535  # MAVLink's "unknown" for eph, epv, vel, cog
+UNKNOWN_U16 = UINT16_UNKNOWN  # MAVLink's "unknown" for eph, epv, vel, cog
 KELVIN_OFFSET = 273.15
 STANDARD_GRAVITY_MPS2 = 9.80665  # for milli-g
 PA_PER_HPA = 100.0
@@ -178,18 +179,6 @@ def hil_sensor(time_s: float, latch: SensorLatch) -> dict[str, Any]:
     return dict(zip(HIL_SENSOR_ORDER, hil_sensor_values(time_s, latch), strict=True))
 
 
-def _u16_or_unknown(value: float | None) -> int:
-    if value is None or not 0.0 <= value < math.inf:  # (NaN, inf and negatives: unknown)
-        return UNKNOWN_U16
-    n = round(value)
-    return n if n < UNKNOWN_U16 else UNKNOWN_U16 - 1
-
-
-def _i16(value: float) -> int:
-    n = round(value)
-    return -32768 if n < -32768 else (32767 if n > 32767 else n)
-
-
 HIL_GPS_ORDER = (
     "time_usec",
     "fix_type",
@@ -219,12 +208,12 @@ def hil_gps_values(time_s: float, gps: GpsReading) -> tuple[Any, ...]:
         round(gps.lat_deg * 1e7),
         round(gps.lon_deg * 1e7),
         round(gps.alt_msl_m * 1000.0),
-        _u16_or_unknown(gps.eph_m * 100.0),
-        _u16_or_unknown(gps.epv_m * 100.0),
-        _u16_or_unknown(gps.ground_speed_mps * 100.0),
-        _i16(vn * 100.0),
-        _i16(ve * 100.0),
-        _i16(vd * 100.0),
+        uint16_or_unknown(gps.eph_m * 100.0),
+        uint16_or_unknown(gps.epv_m * 100.0),
+        uint16_or_unknown(gps.ground_speed_mps * 100.0),
+        int16(vn * 100.0),
+        int16(ve * 100.0),
+        int16(vd * 100.0),
         UNKNOWN_U16 if cog is None else round(cog % 360.0 * 100.0) % 36000,
         min(gps.satellites_visible, 255),
         0,  # id
@@ -272,14 +261,14 @@ def hil_state_quaternion_values(truth: Truth) -> tuple[Any, ...]:
         round(truth.lat_deg * 1e7),
         round(truth.lon_deg * 1e7),
         round(truth.alt_msl_m * 1000.0),
-        _i16(vn * 100.0),
-        _i16(ve * 100.0),
-        _i16(vd * 100.0),
-        _u16_or_unknown(eas * 100.0),
-        _u16_or_unknown(tas * 100.0),
-        _i16(fx * MILLI_G_PER_MPS2),
-        _i16(fy * MILLI_G_PER_MPS2),
-        _i16(fz * MILLI_G_PER_MPS2),
+        int16(vn * 100.0),
+        int16(ve * 100.0),
+        int16(vd * 100.0),
+        uint16_or_unknown(eas * 100.0),
+        uint16_or_unknown(tas * 100.0),
+        int16(fx * MILLI_G_PER_MPS2),
+        int16(fy * MILLI_G_PER_MPS2),
+        int16(fz * MILLI_G_PER_MPS2),
     )
 
 

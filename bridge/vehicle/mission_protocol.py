@@ -35,6 +35,7 @@ from typing import Any, ClassVar
 
 from bridge.mavlink.dialect import mavlink
 from bridge.mavlink.endpoints import Peer
+from bridge.mavlink.units import int32
 from sitl.autopilot.control.guidance import LocalFrame
 from sitl.autopilot.mission.executor import Command, MissionItem
 
@@ -131,8 +132,8 @@ class WireItem:
                 self.param2,
                 self.param3,
                 self.param4,
-                _int32(self.x * scale),
-                _int32(self.y * scale),
+                int32(self.x * scale),
+                int32(self.y * scale),
                 self.z,
                 self.mission_type,
             )
@@ -153,12 +154,6 @@ class WireItem:
             self.z,
             self.mission_type,
         )
-
-
-def _int32(value: float) -> int:
-    if not math.isfinite(value):
-        return 0
-    return max(-(2**31), min(2**31 - 1, round(value)))
 
 
 class MissionRefusedError(ValueError):

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from bridge.mavlink.dialect import mavlink
+from bridge.mavlink.units import int16, int32, uint16_or_unknown
 from bridge.vehicle.modes import Identity, base_mode, custom_mode
 from sitl.autopilot.autopilot import Mode
 from sitl.autopilot.control.guidance import LocalFrame
@@ -169,13 +170,13 @@ def global_position_int(loop: FlightLoop, home: LocalFrame | None) -> Any:
     home_alt = home.alt_msl_m if home is not None else 0.0
     return mavlink.MAVLink_global_position_int_message(
         time_boot_ms(loop),
-        _int32(e.lat_deg * DEGE7),
-        _int32(e.lon_deg * DEGE7),
-        _int32(e.alt_msl_m * MM_PER_M),
-        _int32((e.alt_msl_m - home_alt) * MM_PER_M),
-        _int16(vn * CM_PER_M),
-        _int16(ve * CM_PER_M),
-        _int16(vd * CM_PER_M),
+        int32(e.lat_deg * DEGE7),
+        int32(e.lon_deg * DEGE7),
+        int32(e.alt_msl_m * MM_PER_M),
+        int32((e.alt_msl_m - home_alt) * MM_PER_M),
+        int16(vn * CM_PER_M),
+        int16(ve * CM_PER_M),
+        int16(vd * CM_PER_M),
         _cdeg_heading(e.heading_rad),
     )
 
@@ -216,12 +217,12 @@ def gps_raw_int(loop: FlightLoop, gps: GpsReading | None) -> Any:
     return mavlink.MAVLink_gps_raw_int_message(
         _time_usec(loop),
         fix,
-        _int32(lat * DEGE7) if finite else 0,
-        _int32(lon * DEGE7) if finite else 0,
-        _int32(alt * MM_PER_M) if finite else 0,
-        _uint16(eph * CM_PER_M) if math.isfinite(eph) else UINT16_MAX,
-        _uint16(epv * CM_PER_M) if math.isfinite(epv) else UINT16_MAX,
-        _uint16(speed * CM_PER_M) if math.isfinite(speed) else UINT16_MAX,
+        int32(lat * DEGE7) if finite else 0,
+        int32(lon * DEGE7) if finite else 0,
+        int32(alt * MM_PER_M) if finite else 0,
+        uint16_or_unknown(eph * CM_PER_M),
+        uint16_or_unknown(epv * CM_PER_M),
+        uint16_or_unknown(speed * CM_PER_M),
         round(course * 100.0) % 36000 if math.isfinite(course) else UINT16_MAX,
         sats,
     )
@@ -259,9 +260,9 @@ def battery_status() -> Any:
 def home_position(home: LocalFrame, loop: FlightLoop) -> Any:
     """HOME_POSITION (local position of home 0, 0, 0; no approach)."""
     return mavlink.MAVLink_home_position_message(
-        _int32(home.lat_deg * DEGE7),
-        _int32(home.lon_deg * DEGE7),
-        _int32(home.alt_msl_m * MM_PER_M),
+        int32(home.lat_deg * DEGE7),
+        int32(home.lon_deg * DEGE7),
+        int32(home.alt_msl_m * MM_PER_M),
         0.0,
         0.0,
         0.0,
@@ -317,19 +318,3 @@ def statustext(severity: int, text: str, message_id: int) -> list[Any]:
     if len(chunks[-1]) == 50:  # the text ends with a chunk shorter than 50 (or empty)
         out.append(mavlink.MAVLink_statustext_message(severity, b"", message_id, len(chunks)))
     return out
-
-
-def _int32(value: float) -> int:
-    if not math.isfinite(value):
-        return 0
-    return max(-(2**31), min(2**31 - 1, round(value)))
-
-
-def _int16(value: float) -> int:
-    if not math.isfinite(value):
-        return 0
-    return max(-32768, min(32767, round(value)))
-
-
-def _uint16(value: float) -> int:
-    return max(0, min(UINT16_MAX - 1, round(value)))
