@@ -26,7 +26,6 @@ from bridge.cli.main import main
 from bridge.run.builtin import (
     BuiltinRequest,
     MissionPlan,
-    Pacer,
     build_loop,
     endpoint_with_bind,
     mission_heading_deg,
@@ -378,7 +377,6 @@ def test_pacing_holds_the_flight_to_the_speed_asked_for(tmp_path):
     report = run(request, out=open(os.devnull, "w"))  # noqa: SIM115
     assert report.outcome == "timeout" and report.sim_time_s == pytest.approx(2.0)
     assert report.wall_time_s >= 0.5 - 0.01
-    assert Pacer(math.inf).wait(1e9) is None  # max speed never waits
 
 
 def test_listening_endpoints_take_the_bind_address():

@@ -18,6 +18,7 @@ os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil
 
 from bridge.mavlink.signing import SigningConfig
+from bridge.run.pacer import Pacer
 from bridge.vehicle.vehicle import MavlinkVehicle
 from sitl.autopilot.autopilot import Mode
 from sitl.autopilot.control.guidance import LocalFrame
@@ -34,7 +35,6 @@ from sitl.sim.world import WorldConfig
 HOME = LocalFrame(35.1452, -106.7953, 1779.0)  # Double Eagle II (KAEG), runway 04
 RUNWAY_HEADING_DEG = 40.0
 AIR_START_HEIGHT_M = 300.0
-MAX_LAG_S = 0.25  # behind the wall clock by more: re-anchor the pacing
 
 
 def build_loop(
@@ -122,8 +122,8 @@ class VehicleHarness:
 
     def _run(self) -> None:
         loop, vehicle = self.loop, self.vehicle
-        start_wall = time.perf_counter()
-        start_sim = loop.time_s
+        pacer = Pacer(self.speed)
+        pacer.start(loop.time_s)
         try:
             while not self._stop.is_set():
                 if not loop.step():
@@ -132,11 +132,7 @@ class VehicleHarness:
                     continue
                 vehicle.after_step(loop)
                 self.steps += 1
-                ahead = (loop.time_s - start_sim) / self.speed - (time.perf_counter() - start_wall)
-                if ahead > 0.002:
-                    time.sleep(ahead)
-                elif ahead < -MAX_LAG_S:
-                    start_wall, start_sim = time.perf_counter(), loop.time_s
+                pacer.wait(loop.time_s)
         except BaseException as exc:  # reported by stop()
             self.error = exc
 

@@ -25,6 +25,7 @@ from bridge.px4.hil_messages import (
     time_usec,
 )
 from bridge.px4.link import BASE_PORT, DEFAULT_BAUD, Px4DisconnectedError, Px4Link
+from bridge.run.pacer import Pacer
 from sitl.environment.conditions import Environment
 from sitl.model.state import Controls
 from sitl.profile.actuators import ChannelMixer, NonFiniteControlsError
@@ -45,7 +46,6 @@ HOME_HEADING_DEG = 40.0
 AIR_START_HEIGHT_M = 300.0  # above the field
 AIR_START_SPEED_MPS = 44.0
 LOCKSTEP_TIMEOUT_S = 0.010
-MAX_PACING_LAG_S = 0.25  # behind the wall clock by more: re-anchor instead of catching up
 # Until PX4's first answer the simulator runs at most at real time (as Gazebo does): at
 # --speed max a PX4 (or client) that takes seconds to start would come up to a backlog
 # of thousands of HIL_SENSORs and lockstep would start with a timeout.
@@ -201,8 +201,10 @@ def _loop(
     anchored = False
     applied = 0  # HIL_ACTUATOR_CONTROLS already turned into controls
     next_state_s = 0.0
-    wall_start = time.monotonic()
-    sim_start = world.time_s
+    # paced: from the start; unpaced: at FREE_RUN_SPEED until PX4's first answer,
+    # from the step where free-running starts
+    pacer = Pacer(request.speed if paced else FREE_RUN_SPEED)
+    pacer.start(world.time_s)
     steps = 0
     try:
         while simulation.time_s < end_s:
@@ -222,17 +224,11 @@ def _loop(
                 next_state_s = max(next_state_s + link.state_interval_us * 1e-6, now_s)
             link.flush()
             free_run = answers_before == 0 and not paced  # (before PX4's first answer)
-            if free_run:
-                speed = FREE_RUN_SPEED
-                if not anchored:  # the wall clock from where free-running starts
-                    anchored, wall_start, sim_start = True, time.monotonic(), now_s
-            else:
-                speed = request.speed
-            if speed != math.inf:
-                due = wall_start + (now_s - sim_start) / speed
-                if time.monotonic() - due > MAX_PACING_LAG_S:  # after a stall: no burst
-                    wall_start, sim_start = time.monotonic(), now_s
-                    due = wall_start
+            if free_run and not anchored:
+                anchored = True
+                pacer.start(now_s)
+            if paced or free_run:
+                due = pacer.due(now_s)  # (waiting on the link: PX4's answers come in meanwhile)
                 while (remaining := due - time.monotonic()) > 0.0:
                     link.poll(remaining)
                     if free_run and stats.actuator_controls:  # PX4 is there: no more wait

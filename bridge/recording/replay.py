@@ -14,7 +14,6 @@ ATTITUDE, VFR_HUD) so that a ground station still shows the flight.
 """
 
 import math
-import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
@@ -29,6 +28,7 @@ from bridge.recording.format import (
     time_us,
 )
 from bridge.recording.reader import Recording
+from bridge.run.pacer import Pacer
 from sitl import frames
 from sitl.autopilot.control.guidance import LocalFrame
 from sitl.model.state import Controls
@@ -319,10 +319,10 @@ def stream_to_gcs(
 ) -> int:
     """Send the ground station's frames to ``url`` at ``speed`` x the recorded pace.
 
-    ``speed`` math.inf: as fast as possible. Returns the number of frames sent.
+    ``speed`` math.inf: as fast as possible. Returns the number of frames sent. The
+    stream keeps the recorded pace: frames late after a stall go out at once.
     """
-    if not (speed > 0.0):
-        raise ValueError(f"speed must be > 0, got {speed}")
+    pacer = Pacer(speed, max_lag_s=math.inf, min_sleep_s=0.0)  # (ValueError: speed <= 0)
     parse_gcs_url(url)
     _, to_send = gcs_frames(recording)
     if not to_send:
@@ -330,13 +330,9 @@ def stream_to_gcs(
     connection = mavutil().mavlink_connection(url, source_system=VEHICLE_SYSTEM_ID)
     try:
         first = to_send[0][0]
-        wall_start = time.monotonic()
+        pacer.start(0.0)
         for n, (stamp, frame) in enumerate(to_send, 1):
-            if math.isfinite(speed):
-                due = wall_start + (stamp - first) / US_PER_S / speed
-                delay = due - time.monotonic()
-                if delay > 0.0:
-                    time.sleep(delay)  # pacing to the recorded clock
+            pacer.wait((stamp - first) / US_PER_S)  # [s] since the first frame
             connection.write(frame)
             if progress is not None and (n % 500 == 0 or n == len(to_send)):
                 progress(n, len(to_send))

@@ -42,6 +42,7 @@ from typing import IO, Any
 
 from rich.console import Console
 
+from bridge.run.pacer import Pacer
 from bridge.run.progress import FlightProgress, summary_table
 from bridge.run.service import Service
 from bridge.run.summary import CompletionWatch, FlightReport, flight_report
@@ -76,10 +77,6 @@ DEFAULT_MISSION_DURATION_S = 3600.0
 # Check the end states and draw the progress every this many physics steps (0.1 s at
 # 250 Hz).
 CHECK_EVERY_STEPS = 25
-# Pacing: sleep only when ahead of the wall clock by more than this [s]; when behind
-# by more than MAX_PACING_LAG_S re-anchor the clock instead of running to catch up.
-MIN_SLEEP_S = 0.002
-MAX_PACING_LAG_S = 0.25
 # A first waypoint nearer than this [m] to home gives no heading: use the next one.
 MIN_HEADING_DISTANCE_M = 1.0
 
@@ -267,30 +264,6 @@ def stop_on_signals(flag: StopFlag) -> Iterator[StopFlag]:
     finally:
         for s, handler in previous.items():
             signal.signal(s, handler)
-
-
-@dataclass
-class Pacer:
-    """Holds the simulation to ``speed`` times the wall clock (inf: never waits)."""
-
-    speed: float
-    wall0: float = 0.0
-    sim0: float = 0.0
-
-    def start(self, sim_s: float) -> None:
-        """Anchor the clocks now."""
-        self.wall0, self.sim0 = time.monotonic(), sim_s
-
-    def wait(self, sim_s: float) -> None:
-        """Sleep until the wall clock catches up with ``sim_s`` [s]."""
-        if not math.isfinite(self.speed):
-            return
-        due = self.wall0 + (sim_s - self.sim0) / self.speed
-        ahead = due - time.monotonic()
-        if ahead < -MAX_PACING_LAG_S:  # behind after a stall: no burst to catch up
-            self.start(sim_s)
-        elif ahead > MIN_SLEEP_S:
-            time.sleep(ahead)
 
 
 ServiceFactory = Callable[[FlightLoop], Sequence[Service]]
