@@ -5,7 +5,8 @@ import re
 
 import pytest
 
-from bridge.mavlink.endpoints import EndpointUrl
+from bridge.mavlink.endpoints import KINDS, LISTENING_KINDS, EndpointUrl
+from bridge.mavlink.url import LinkUrl, LinkUrlError, UrlProblem, parse_link_url
 from bridge.vehicle.mission_protocol import (
     MissionRefusedError,
     WireItem,
@@ -89,11 +90,11 @@ def test_urls():
     assert EndpointUrl.parse("udpout:127.0.0.1:14550") == EndpointUrl("udpout", "127.0.0.1", 14550)
     assert EndpointUrl.parse("udp:0.0.0.0:14550").kind == "udpin"  # pymavlink's meaning
     for bad, words in (
-        ("serial:/dev/tty:57600", "KIND"),
+        ("serial:/dev/tty:57600", "SCHEME"),
         ("udpin:127.0.0.1:70000", "port"),
         ("udpout:127.0.0.1:0", "needs the port"),
         ("tcpin::5760", "no host"),
-        ("udpin127.0.0.1", "KIND"),
+        ("udpin127.0.0.1", "SCHEME"),
     ):
         with pytest.raises(ValueError, match=words):
             EndpointUrl.parse(bad)
@@ -210,3 +211,17 @@ def test_landed_state_follows_the_takeoff_and_landing_phases():
             M.MAV_LANDED_STATE_LANDING
         )
     assert landed_state(False, LandPhase.STOPPED.value) == on_ground
+
+
+def test_one_url_parser_with_each_links_port_rule():
+    assert parse_link_url("udpin:0.0.0.0:0", KINDS, LISTENING_KINDS) == LinkUrl(
+        "udpin", "0.0.0.0", 0
+    )
+    with pytest.raises(LinkUrlError, match="needs the port") as refused:
+        parse_link_url("udpin:0.0.0.0:0", KINDS)  # a link that never binds any free port
+    assert refused.value.problem is UrlProblem.PORT
+    with pytest.raises(LinkUrlError, match="expected tcp:HOST:PORT"):
+        parse_link_url("udp:127.0.0.1:4560", ("tcp",))
+    assert (
+        str(parse_link_url("tcp:::1:5760", ("tcp",))) == "tcp:::1:5760"
+    )  # host up to the last colon

@@ -31,6 +31,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 from bridge.mavlink.dialect import mavlink
+from bridge.mavlink.url import LinkUrlError, parse_link_url
 
 if TYPE_CHECKING:
     from bridge.mavlink.signing import Signer
@@ -44,6 +45,7 @@ PEER_TIMEOUT_S = 30.0  # wall seconds of silence before a udpin peer is forgotte
 TCP_RECONNECT_S = 1.0  # wall seconds between connection attempts of a tcp: endpoint
 TCP_BACKLOG = 8
 KINDS = ("udpout", "udpin", "udp", "tcpin", "tcp")
+LISTENING_KINDS = ("udpin", "udp", "tcpin")  # port 0: any free port
 UNKNOWN_ID_REASON = "unknown MAVLink message ID"  # pymavlink's text for a foreign id
 SIGNATURE_REASON = "Invalid signature"  # pymavlink's text for an unsigned or badly signed frame
 
@@ -58,21 +60,13 @@ class EndpointUrl:
 
     @classmethod
     def parse(cls, url: str) -> "EndpointUrl":
-        """``KIND:HOST:PORT`` -> EndpointUrl; ValueError naming what is wrong."""
-        kind, sep, rest = url.partition(":")
-        host, sep2, port_text = rest.rpartition(":")
-        if not sep or not sep2 or kind not in KINDS:
-            raise ValueError(
-                f"endpoint {url!r}: expected KIND:HOST:PORT with KIND one of {', '.join(KINDS)}"
-            )
-        if not port_text.isdigit() or not 0 <= int(port_text) <= 65535:
-            raise ValueError(f"endpoint {url!r}: port {port_text!r} is not 0..65535")
-        if not host:
-            raise ValueError(f"endpoint {url!r}: no host")
-        port = int(port_text)
-        if kind in ("udpout", "tcp") and port == 0:
-            raise ValueError(f"endpoint {url!r}: {kind} needs the port to send to")
-        return cls("udpin" if kind == "udp" else kind, host, port)
+        """``KIND:HOST:PORT`` (bridge.mavlink.url) -> EndpointUrl; ValueError naming the URL."""
+        try:
+            parsed = parse_link_url(url, KINDS, LISTENING_KINDS)
+        except LinkUrlError as error:
+            raise ValueError(f"endpoint {url!r}: {error}") from None
+        kind = "udpin" if parsed.scheme == "udp" else parsed.scheme
+        return cls(kind, parsed.host, parsed.port)
 
     def __str__(self) -> str:
         """The URL back."""

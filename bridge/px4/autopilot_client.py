@@ -51,6 +51,7 @@ import numpy as np
 
 from bridge.mavlink.dialect import mavlink
 from bridge.mavlink.link_parts import Counters, FrameBuffer
+from bridge.mavlink.url import LinkUrlError, UrlProblem, parse_link_url
 from bridge.px4.hil_decode import (
     HilDecodeError,
     HilFrameReader,
@@ -113,14 +114,14 @@ class IdleError(ConnectionError):
 
 
 def parse_connect(text: str) -> tuple[str, int]:
-    """``tcp:HOST:PORT`` -> (host, port); ValueError names what is wrong."""
-    scheme, sep, rest = text.partition(":")
-    host, sep2, port_text = rest.rpartition(":")
-    if scheme != "tcp" or not sep or not sep2 or not host:
-        raise ValueError(f"--connect must be tcp:HOST:PORT, got {text!r}")
-    if not port_text.isdigit() or not 0 < int(port_text) < 65536:
-        raise ValueError(f"--connect: port must be 1..65535, got {port_text!r}")
-    return host, int(port_text)
+    """``tcp:HOST:PORT`` (bridge.mavlink.url) -> (host, port); ValueError names what is wrong."""
+    try:
+        url = parse_link_url(text, ("tcp",))
+    except LinkUrlError as error:
+        if error.problem is UrlProblem.PORT:
+            raise ValueError(f"--connect: {error}") from None
+        raise ValueError(f"--connect must be tcp:HOST:PORT, got {text!r}") from None
+    return url.host, url.port
 
 
 @dataclass(frozen=True)

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from bridge.mavlink.dialect import mavlink, mavutil
+from bridge.mavlink.url import LinkUrlError, parse_link_url
 from bridge.recording.format import (
     US_PER_S,
     VEHICLE_SYSTEM_ID,
@@ -237,14 +238,13 @@ MAV_MODE_FLAG_AUTO_ARMED = (
 
 
 def parse_gcs_url(url: str) -> str:
-    """Check a ground-station URL (SCHEME:HOST:PORT); ValueError names what is wrong."""
-    scheme, _, rest = url.partition(":")
-    host, _, port = rest.rpartition(":")
-    if scheme not in GCS_SCHEMES or not host or not port.isdigit() or not 0 < int(port) < 65536:
+    """Check a ground-station URL (SCHEME:HOST:PORT, bridge.mavlink.url); ValueError if bad."""
+    try:
+        parse_link_url(url, GCS_SCHEMES)
+    except LinkUrlError as error:
         raise ValueError(
-            f"bad ground-station URL {url!r}: expected SCHEME:HOST:PORT with SCHEME one of "
-            f"{', '.join(GCS_SCHEMES)} (e.g. udpout:127.0.0.1:14550)"
-        )
+            f"bad ground-station URL {url!r}: {error} (e.g. udpout:127.0.0.1:14550)"
+        ) from None
     return url
 
 
