@@ -24,12 +24,15 @@ from typing import TYPE_CHECKING, Any
 from bridge.mqtt import telemetry as mqtt_telemetry
 from bridge.mqtt.telemetry import Message
 from bridge.mqtt.url import MqttConfig, default_vehicle, parse_mqtt_url
+from bridge.run.cursor import EventCursor
 from sitl.environment import atmosphere
 
 if TYPE_CHECKING:  # aiomqtt and the autopilot load only when a service is made
     from bridge.mqtt.commands import Command
     from bridge.mqtt.link import MqttStats
+    from sitl.autopilot.autopilot import AutopilotEvent
     from sitl.autopilot.flight.loop import FlightLoop
+    from sitl.sim.world import Event as WorldEvent
 
 LOG = logging.getLogger("bridge.mqtt.link")
 # Simulated times in payloads to the microsecond (the step is 4 ms: no float noise shown).
@@ -65,8 +68,8 @@ class MqttService:
         self._periods = {kind: 1.0 / hz for kind, hz in rates.items() if hz > 0.0}
         self._next: dict[str, float] = {}
         self._next_due = -math.inf
-        self._autopilot_seen = 0
-        self._world_seen = 0
+        self._autopilot_events: EventCursor[AutopilotEvent] = EventCursor()
+        self._world_events: EventCursor[WorldEvent] = EventCursor()
         self._reached = 0
         self._mode: Any = None
         self._armed: bool | None = None
@@ -90,8 +93,8 @@ class MqttService:
         autopilot = loop.autopilot
         if (
             t < self._next_due
-            and len(autopilot.events) == self._autopilot_seen
-            and len(loop.world.events) == self._world_seen
+            and not self._autopilot_events.has_new(autopilot.events)
+            and not self._world_events.has_new(loop.world.events)
             and autopilot.mode is self._mode
             and autopilot.armed is self._armed
             and not self.publisher.has_commands
@@ -140,23 +143,19 @@ class MqttService:
 
     def _events(self, loop: "FlightLoop") -> int:
         """Publish the autopilot's and the world's new events; how many there were."""
-        events = loop.autopilot.events
-        world_events = loop.world.events
         new = 0
-        for e in events[self._autopilot_seen :]:
+        for e in self._autopilot_events.new(loop.autopilot.events):
             if e.kind == "reached":
                 self._reached += 1
             t = round(e.time_s, TIME_DECIMALS)
             payload = mqtt_telemetry.event(t, "autopilot", e.kind, e.message, e.seq, e.numbers)
             self._send(mqtt_telemetry.EVENTS, payload, mqtt_telemetry.EVENTS_QOS)
             new += 1
-        for e in world_events[self._world_seen :]:
-            t = round(e.time_s, TIME_DECIMALS)
-            payload = mqtt_telemetry.event(t, "world", e.kind, e.message, None, e.numbers)
+        for w in self._world_events.new(loop.world.events):
+            t = round(w.time_s, TIME_DECIMALS)
+            payload = mqtt_telemetry.event(t, "world", w.kind, w.message, None, w.numbers)
             self._send(mqtt_telemetry.EVENTS, payload, mqtt_telemetry.EVENTS_QOS)
             new += 1
-        self._autopilot_seen = len(events)
-        self._world_seen = len(world_events)
         return new
 
     def _send(self, kind: str, payload: Mapping[str, Any], qos: int) -> None:

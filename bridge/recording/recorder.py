@@ -87,6 +87,8 @@ from bridge.recording.format import (
     time_us,
 )
 from bridge.recording.tlog import MAVLINK2_MAGIC, TlogWriter, mavlink_crc
+from bridge.run.cursor import EventCursor
+from sitl.autopilot.autopilot import AutopilotEvent
 from sitl.autopilot.control.guidance import LocalFrame
 from sitl.autopilot.flight.loop import FlightLoop
 from sitl.autopilot.mission.executor import MissionItem
@@ -157,8 +159,8 @@ class TlogRecorder:
         self._loop = loop
         self._steps_seen = 0  # physics steps of the world recorded
         self._pending_faults = sorted(config.faults, key=lambda f: f.time_s)
-        self._world_events_seen = 0
-        self._autopilot_events_seen = 0
+        self._world_events: EventCursor[Event] = EventCursor()
+        self._autopilot_events: EventCursor[AutopilotEvent] = EventCursor()
         self._mission: Sequence[MissionItem] | None = None
         self.frames_out = 0
         self.frames_in = 0
@@ -180,8 +182,7 @@ class TlogRecorder:
     def after_step(self, loop: FlightLoop) -> None:
         """Record the step just flown: controls, truth when due, events, a new mission."""
         self.record_world(loop.world, loop.controls)
-        events = loop.autopilot.events
-        for event in events[self._autopilot_events_seen :]:
+        for event in self._autopilot_events.new(loop.autopilot.events):
             data = {
                 "t_s": event.time_s,
                 "source": "autopilot",
@@ -191,7 +192,6 @@ class TlogRecorder:
                 "numbers": _finite_numbers(event.numbers),
             }
             self._event(data, SEVERITY_INFO)
-        self._autopilot_events_seen = len(events)
         if loop.autopilot.mission_items is not self._mission:
             self._record_mission(loop)
 
@@ -234,11 +234,8 @@ class TlogRecorder:
             self._controls(time_us((simulation.steps - 1) * self._dt_s), controls)
             if end_us >= self._next_truth_us:
                 self._record_truth_now(simulation.truth(), simulation.state)
-        events = world.events
-        if len(events) > self._world_events_seen:
-            for event in events[self._world_events_seen :]:
-                self._world_event(world, event)
-            self._world_events_seen = len(events)
+        for event in self._world_events.new(world.events):
+            self._world_event(world, event)
 
     def record_truth(
         self, time_s: float, truth: Truth, controls: Controls, state: State | None = None

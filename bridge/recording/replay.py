@@ -29,11 +29,13 @@ from bridge.recording.format import (
     time_us,
 )
 from bridge.recording.reader import Recording
+from bridge.run.cursor import EventCursor
 from bridge.run.pacer import Pacer
 from sitl import frames
 from sitl.autopilot.control.guidance import LocalFrame
 from sitl.model.state import Controls
 from sitl.profile.aircraft import AircraftProfile
+from sitl.sim.faults import ScheduledFault
 from sitl.sim.simulation import CrashError, NonFiniteStateError
 from sitl.sim.world import World, WorldConfig
 
@@ -171,7 +173,7 @@ def check_replay(
     compare()
     ended = None
     steps = 0
-    next_fault = 0
+    fault_cursor: EventCursor[ScheduledFault] = EventCursor()
     for k in range(n_steps):
         recorded_us = time_us(recording.controls_time_s[k])
         if recorded_us != time_us(simulation.time_s):
@@ -180,11 +182,8 @@ def check_replay(
                 f"replay is at t = {simulation.time_s:.6f} s (steps missing from the record)"
             )
             break
-        while next_fault < len(faults) and faults[next_fault].time_s <= (
-            simulation.time_s + FAULT_TIME_SLACK_S
-        ):
-            world.inject(faults[next_fault])
-            next_fault += 1
+        for fault in fault_cursor.due(faults, simulation.time_s, FAULT_TIME_SLACK_S):
+            world.inject(fault)
         try:
             world.step(Controls(*recording.controls[k]))
         except CrashError as error:  # the state is the crash's: compare it too

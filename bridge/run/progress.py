@@ -17,9 +17,12 @@ from rich.live import Live
 from rich.table import Table
 from rich.text import Text
 
+from bridge.run.cursor import EventCursor
 from bridge.run.summary import POSITIONED_NAV_COMMANDS, FlightReport
+from sitl.autopilot.autopilot import AutopilotEvent
 from sitl.autopilot.flight.loop import FlightLoop
 from sitl.autopilot.mission.executor import NavKind
+from sitl.sim.world import Event as WorldEvent
 
 # Redraw the live line at most this often [Hz] (rich's own default is 4).
 LIVE_REFRESH_HZ = 4.0
@@ -100,8 +103,8 @@ class FlightProgress:
         self._sim0 = 0.0
         self._last_draw = -math.inf
         self._next_plain_s = PLAIN_EVERY_S
-        self._events_seen = 0
-        self._world_events_seen = 0
+        self._events: EventCursor[AutopilotEvent] = EventCursor()
+        self._world_events: EventCursor[WorldEvent] = EventCursor()
 
     def __enter__(self) -> "FlightProgress":
         """Start the live line (if live) and the speed-up clock."""
@@ -149,14 +152,10 @@ class FlightProgress:
         self.console.print(line, markup=False, highlight=False, soft_wrap=True)
 
     def _print_events(self, loop: FlightLoop) -> None:
-        events = loop.autopilot.events
-        for event in events[self._events_seen :]:
+        for event in self._events.new(loop.autopilot.events):
             self._say(f"t {event.time_s:7.1f} s: {event.message}")
-        self._events_seen = len(events)
-        world_events = loop.world.events
-        for event in world_events[self._world_events_seen :]:
-            self._say(f"t {event.time_s:7.1f} s: {event.message}")
-        self._world_events_seen = len(world_events)
+        for world_event in self._world_events.new(loop.world.events):
+            self._say(f"t {world_event.time_s:7.1f} s: {world_event.message}")
 
 
 def _number(value: float | None, unit: str, digits: int = 1) -> str:

@@ -38,18 +38,20 @@ from bridge.mavlink.dialect import mavlink
 from bridge.mavlink.endpoints import Endpoint, Peer, open_endpoints
 from bridge.mavlink.link_parts import Counters
 from bridge.mavlink.signing import Signer, SigningConfig
+from bridge.run.cursor import EventCursor
 from bridge.vehicle import telemetry
 from bridge.vehicle.commands import ACK_SENT, VehicleCommands, is_message_id
 from bridge.vehicle.mission_protocol import MissionHost, MissionProtocol
 from bridge.vehicle.modes import decode_set_mode_message, identity_named
 from bridge.vehicle.params_protocol import ParamsHost, ParamsProtocol
-from sitl.autopilot.autopilot import Mode, PilotInput
+from sitl.autopilot.autopilot import AutopilotEvent, Mode, PilotInput
 from sitl.autopilot.control.guidance import LocalFrame
 from sitl.autopilot.flight.loop import FlightLoop
 from sitl.autopilot.mission.executor import MissionItem
 from sitl.autopilot.param_table import ParamTable, SetResult
 from sitl.sensors import GpsReading
 from sitl.sim.faults import ScheduledFault
+from sitl.sim.world import Event as WorldEvent
 
 TICK_S = 0.01  # simulated seconds between looks at the links (100 Hz)
 M = mavlink
@@ -194,8 +196,8 @@ class MavlinkVehicle:
         self._heartbeat_due_s = 0.0
         self._beat_wall_s = 0.0  # (slower than real time: still 1 Hz of wall time at least)
         self._sent_state: tuple[Mode, bool] | None = None
-        self._events_seen = 0
-        self._world_events_seen = 0
+        self._events: EventCursor[AutopilotEvent] = EventCursor()
+        self._world_events: EventCursor[WorldEvent] = EventCursor()
         self._seq_reported: int | None = None
         self._home_reported: LocalFrame | None = None
         self._last_gps: GpsReading | None = None
@@ -254,8 +256,8 @@ class MavlinkVehicle:
             (self.sysid, self.compid),
         )
         self._adopt(loop)
-        self._events_seen = len(loop.autopilot.events)
-        self._world_events_seen = len(loop.world.events)
+        self._events.skip(loop.autopilot.events)
+        self._world_events.skip(loop.world.events)
 
     def _adopt(self, loop: FlightLoop) -> None:
         """The autopilot's mission (set by the runner, or by another service) on the wire."""
@@ -429,8 +431,7 @@ class MavlinkVehicle:
             self._broadcast(telemetry.home_position(home, loop))
 
     def _report_events(self, loop: FlightLoop) -> None:
-        events = loop.autopilot.events
-        for event in events[self._events_seen :]:
+        for event in self._events.new(loop.autopilot.events):
             severity = SEVERITY.get(event.kind, M.MAV_SEVERITY_INFO)
             if event.seq is not None and event.kind in MISSION_EVENT_KINDS:
                 # ArduPlane's words, in the wire numbering the ground stations use
@@ -443,12 +444,9 @@ class MavlinkVehicle:
                 self.text(severity, f"Mission: item #{self.missions.wire_seq(event.seq)} started")
             else:
                 self.text(severity, event.message)
-        self._events_seen = len(events)
-        world_events = loop.world.events
-        for event in world_events[self._world_events_seen :]:
-            severity = SEVERITY.get(event.kind, M.MAV_SEVERITY_NOTICE)
-            self.text(severity, event.message)
-        self._world_events_seen = len(world_events)
+        for world_event in self._world_events.new(loop.world.events):
+            severity = SEVERITY.get(world_event.kind, M.MAV_SEVERITY_NOTICE)
+            self.text(severity, world_event.message)
 
     def text(self, severity: int, text: str) -> None:
         """STATUSTEXT to every peer (chunked when long), with a fresh id."""
