@@ -28,10 +28,19 @@ from bridge.recording.format import (
     float32,
     time_us,
 )
-from bridge.recording.reader import Recording
+from bridge.recording.reader import Recording, TruthSamples
 from bridge.run.cursor import EventCursor
 from bridge.run.pacer import Pacer
+from bridge.vehicle.modes import identity_named
+from bridge.vehicle.telemetry import (
+    Snapshot,
+    attitude,
+    global_position_int,
+    heartbeat,
+    vfr_hud,
+)
 from sitl import frames
+from sitl.autopilot.autopilot import Mode
 from sitl.autopilot.control.guidance import LocalFrame
 from sitl.model.state import Controls
 from sitl.profile.aircraft import AircraftProfile
@@ -227,13 +236,6 @@ def check_replay(
 
 GCS_SCHEMES = ("udpout", "udp", "udpin", "udpbcast", "tcp", "tcpin")
 HEARTBEAT_INTERVAL_US = US_PER_S  # 1 Hz (PROTOCOL.md section 2)
-# ArduPlane identity (PROTOCOL.md section 2): a fixed wing flown by ArduPilot, AUTO mode
-ARDUPLANE_AUTO = 10
-MAV_MODE_FLAG_AUTO_ARMED = (
-    mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
-    | mavlink.MAV_MODE_FLAG_SAFETY_ARMED
-    | mavlink.MAV_MODE_FLAG_AUTO_ENABLED
-)
 
 
 def parse_gcs_url(url: str) -> str:
@@ -250,8 +252,10 @@ def parse_gcs_url(url: str) -> str:
 def synthesized_frames(recording: Recording) -> Iterator[tuple[int, bytes]]:
     """Vehicle telemetry made from the recorded truth: (us since epoch, frame).
 
-    HEARTBEAT at 1 Hz (ArduPlane identity), GLOBAL_POSITION_INT, ATTITUDE and VFR_HUD
-    at each truth sample, from system 1, component 1.
+    The live vehicle's builders (bridge.vehicle.telemetry) on a snapshot of each
+    truth sample: HEARTBEAT at 1 Hz (ArduPlane, AUTO, armed), GLOBAL_POSITION_INT
+    (height above the field), ATTITUDE and VFR_HUD at each sample, from system 1,
+    component 1. The truth has the true airspeed only, and no throttle (0).
     """
     mav = mavlink.MAVLink(None, srcSystem=VEHICLE_SYSTEM_ID, srcComponent=1)
     truth = recording.truth
@@ -259,48 +263,41 @@ def synthesized_frames(recording: Recording) -> Iterator[tuple[int, bytes]]:
     ground = 0.0
     if recording.config is not None:
         ground = recording.config["environment"].get("ground_alt_m") or 0.0
+    identity = identity_named("ardupilot")
     next_heartbeat = 0
     for i in range(len(truth)):
         t_us = time_us(truth.time_s[i])
         stamp = epoch + t_us
         if t_us >= next_heartbeat:
-            heartbeat = mavlink.MAVLink_heartbeat_message(
-                mavlink.MAV_TYPE_FIXED_WING,
-                mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA,
-                MAV_MODE_FLAG_AUTO_ARMED,
-                ARDUPLANE_AUTO,
-                mavlink.MAV_STATE_ACTIVE,
-                3,
-            )
-            yield stamp, heartbeat.pack(mav)
+            beat = heartbeat(identity, Mode.AUTO, True, mavlink.MAV_STATE_ACTIVE)
+            yield stamp, beat.pack(mav)
             next_heartbeat = t_us + HEARTBEAT_INTERVAL_US
-        roll, pitch, yaw = frames.quaternion_to_euler(*truth.quaternion[i])
-        p, q, r = truth.rates_radps[i]
-        vn, ve, vd = truth.velocity_ned_mps[i]
-        boot_ms = t_us // 1000
-        heading_cdeg = round(math.degrees(yaw) % 360.0 * 100.0) % 36000
-        position = mavlink.MAVLink_global_position_int_message(
-            boot_ms,
-            round(truth.lat_deg[i] * 1e7),
-            round(truth.lon_deg[i] * 1e7),
-            round(truth.alt_m[i] * 1e3),
-            round((truth.alt_m[i] - ground) * 1e3),
-            round(vn * 100.0),
-            round(ve * 100.0),
-            round(vd * 100.0),
-            heading_cdeg,
-        )
-        yield stamp, position.pack(mav)
-        yield stamp, mavlink.MAVLink_attitude_message(boot_ms, roll, pitch, yaw, p, q, r).pack(mav)
-        hud = mavlink.MAVLink_vfr_hud_message(
-            truth.true_airspeed_mps[i],
-            math.hypot(vn, ve),
-            heading_cdeg // 100,
-            0,
-            truth.alt_m[i],
-            -vd,
-        )
-        yield stamp, hud.pack(mav)
+        s = _truth_snapshot(truth, i, t_us // 1000)
+        yield stamp, global_position_int(s, ground).pack(mav)
+        yield stamp, attitude(s).pack(mav)
+        yield stamp, vfr_hud(s).pack(mav)
+
+
+def _truth_snapshot(truth: TruthSamples, i: int, time_boot_ms: int) -> Snapshot:
+    """The truth sample ``i`` as a telemetry snapshot (true airspeed, no throttle)."""
+    w, x, y, z = (float(c) for c in truth.quaternion[i])
+    roll, pitch, yaw = frames.quaternion_to_euler(w, x, y, z)
+    p, q, r = (float(c) for c in truth.rates_radps[i])
+    vn, ve, vd = (float(c) for c in truth.velocity_ned_mps[i])
+    return Snapshot(
+        time_boot_ms=time_boot_ms,
+        lat_deg=float(truth.lat_deg[i]),
+        lon_deg=float(truth.lon_deg[i]),
+        alt_msl_m=float(truth.alt_m[i]),
+        velocity_ned_mps=(vn, ve, vd),
+        roll_rad=roll,
+        pitch_rad=pitch,
+        heading_rad=yaw,
+        rates_body_radps=(p, q, r),
+        quaternion=(w, x, y, z),
+        airspeed_mps=float(truth.true_airspeed_mps[i]),
+        throttle=0.0,
+    )
 
 
 def gcs_frames(recording: Recording) -> tuple[str, list[tuple[int, bytes]]]:

@@ -1,8 +1,12 @@
-"""The vehicle's telemetry messages, built from a FlightLoop (SI in, MAVLink units out).
+"""The vehicle's telemetry messages (SI in, MAVLink units out).
 
-Positions, attitude and speeds are the autopilot's estimate (what a flight
-controller reports), GPS_RAW_INT the last GPS reading (the truth with a 3D fix
-when the world has no sensors). Times: time_boot_ms and time_usec are simulated
+GLOBAL_POSITION_INT, ATTITUDE, ATTITUDE_QUATERNION and VFR_HUD are built from a
+``Snapshot`` (position, attitude, air data at one instant), HEARTBEAT from the mode
+and arming state: the live vehicle fills the snapshot from the autopilot's estimate
+(``snapshot``: what a flight controller reports), the replay of a recording from
+the recorded truth (bridge.recording.replay), so both send the same messages. The
+other messages read the FlightLoop. GPS_RAW_INT is the last GPS reading (the
+truth with a 3D fix when the world has no sensors). Times: time_boot_ms and time_usec are simulated
 time since the start. Units on the wire: degE7, mm, cm/s, cdeg, mV as MAVLink
 defines each field.
 
@@ -60,9 +64,52 @@ class Health:
     failed: set[str] = field(default_factory=set)  # "mag", "baro", "airspeed", "engine"
 
 
+@dataclass(frozen=True)
+class Snapshot:
+    """The vehicle at one instant, as its position, attitude and air-data messages say.
+
+    Geodetic position (WGS-84, altitude MSL [m]), ground velocity NED [m/s];
+    attitude body FRD -> NED (roll, pitch, heading [rad]; the quaternion w x y z),
+    body rates [rad/s]; calibrated airspeed [m/s]; throttle 0..1. ``time_boot_ms``
+    stamps the messages [ms since the start, uint32].
+    """
+
+    time_boot_ms: int
+    lat_deg: float
+    lon_deg: float
+    alt_msl_m: float
+    velocity_ned_mps: tuple[float, float, float]
+    roll_rad: float
+    pitch_rad: float
+    heading_rad: float
+    rates_body_radps: tuple[float, float, float]
+    quaternion: tuple[float, float, float, float]
+    airspeed_mps: float
+    throttle: float
+
+
 def time_boot_ms(loop: FlightLoop) -> int:
     """Simulated time [ms] since the start, as uint32."""
     return int(loop.time_s * 1000.0) & 0xFFFFFFFF
+
+
+def snapshot(loop: FlightLoop) -> Snapshot:
+    """The autopilot's estimate now, and the throttle it commands."""
+    e = loop.estimate
+    return Snapshot(
+        time_boot_ms=time_boot_ms(loop),
+        lat_deg=e.lat_deg,
+        lon_deg=e.lon_deg,
+        alt_msl_m=e.alt_msl_m,
+        velocity_ned_mps=e.velocity_ned_mps,
+        roll_rad=e.roll_rad,
+        pitch_rad=e.pitch_rad,
+        heading_rad=e.heading_rad,
+        rates_body_radps=e.rates_body_radps,
+        quaternion=e.quaternion,
+        airspeed_mps=e.calibrated_airspeed_mps,
+        throttle=loop.controls.throttle,
+    )
 
 
 def _time_usec(loop: FlightLoop) -> int:
@@ -163,40 +210,36 @@ def extended_sys_state(loop: FlightLoop) -> Any:
     return mavlink.MAVLink_extended_sys_state_message(mavlink.MAV_VTOL_STATE_UNDEFINED, landed)
 
 
-def global_position_int(loop: FlightLoop, home: LocalFrame | None) -> Any:
-    """GLOBAL_POSITION_INT of the estimate (alt MSL and above home)."""
-    e = loop.estimate
-    vn, ve, vd = e.velocity_ned_mps
-    home_alt = home.alt_msl_m if home is not None else 0.0
+def global_position_int(s: Snapshot, home_alt_msl_m: float) -> Any:
+    """GLOBAL_POSITION_INT: altitude MSL and above ``home_alt_msl_m`` [m], heading."""
+    vn, ve, vd = s.velocity_ned_mps
     return mavlink.MAVLink_global_position_int_message(
-        time_boot_ms(loop),
-        int32(e.lat_deg * DEGE7),
-        int32(e.lon_deg * DEGE7),
-        int32(e.alt_msl_m * MM_PER_M),
-        int32((e.alt_msl_m - home_alt) * MM_PER_M),
+        s.time_boot_ms,
+        int32(s.lat_deg * DEGE7),
+        int32(s.lon_deg * DEGE7),
+        int32(s.alt_msl_m * MM_PER_M),
+        int32((s.alt_msl_m - home_alt_msl_m) * MM_PER_M),
         int16(vn * CM_PER_M),
         int16(ve * CM_PER_M),
         int16(vd * CM_PER_M),
-        _cdeg_heading(e.heading_rad),
+        _cdeg_heading(s.heading_rad),
     )
 
 
-def attitude(loop: FlightLoop) -> Any:
-    """ATTITUDE of the estimate [rad, rad/s]."""
-    e = loop.estimate
-    p, q, r = e.rates_body_radps
+def attitude(s: Snapshot) -> Any:
+    """ATTITUDE: roll, pitch, heading [rad], body rates [rad/s]."""
+    p, q, r = s.rates_body_radps
     return mavlink.MAVLink_attitude_message(
-        time_boot_ms(loop), e.roll_rad, e.pitch_rad, e.heading_rad, p, q, r
+        s.time_boot_ms, s.roll_rad, s.pitch_rad, s.heading_rad, p, q, r
     )
 
 
-def attitude_quaternion(loop: FlightLoop) -> Any:
-    """ATTITUDE_QUATERNION of the estimate (body FRD -> NED, w x y z)."""
-    e = loop.estimate
-    w, x, y, z = e.quaternion
-    p, q, r = e.rates_body_radps
+def attitude_quaternion(s: Snapshot) -> Any:
+    """ATTITUDE_QUATERNION (body FRD -> NED, w x y z), body rates [rad/s]."""
+    w, x, y, z = s.quaternion
+    p, q, r = s.rates_body_radps
     return mavlink.MAVLink_attitude_quaternion_message(
-        time_boot_ms(loop), w, x, y, z, p, q, r, [0.0, 0.0, 0.0, 0.0]
+        s.time_boot_ms, w, x, y, z, p, q, r, [0.0, 0.0, 0.0, 0.0]
     )
 
 
@@ -228,16 +271,15 @@ def gps_raw_int(loop: FlightLoop, gps: GpsReading | None) -> Any:
     )
 
 
-def vfr_hud(loop: FlightLoop) -> Any:
+def vfr_hud(s: Snapshot) -> Any:
     """VFR_HUD: calibrated airspeed, ground speed, heading [deg], throttle [%], alt MSL, climb."""
-    e = loop.estimate
-    vn, ve, vd = e.velocity_ned_mps
+    vn, ve, vd = s.velocity_ned_mps
     return mavlink.MAVLink_vfr_hud_message(
-        e.calibrated_airspeed_mps,
+        s.airspeed_mps,
         math.hypot(vn, ve),
-        _cdeg_heading(e.heading_rad) // 100,
-        round(loop.controls.throttle * 100.0),
-        e.alt_msl_m,
+        _cdeg_heading(s.heading_rad) // 100,
+        round(s.throttle * 100.0),
+        s.alt_msl_m,
         -vd,
     )
 

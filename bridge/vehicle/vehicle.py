@@ -347,15 +347,18 @@ class MavlinkVehicle:
         if msg_id == M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT:
             # none until the estimator has settled: a position of 0, 0 (and the field's
             # elevation below home) would reach MAVSDK and MAVProxy as a real one
-            return telemetry.global_position_int(loop, home) if loop.active else None
+            if not loop.active:
+                return None
+            home_alt = home.alt_msl_m if home is not None else 0.0
+            return telemetry.global_position_int(telemetry.snapshot(loop), home_alt)
         if msg_id == M.MAVLINK_MSG_ID_ATTITUDE:
-            return telemetry.attitude(loop)
+            return telemetry.attitude(telemetry.snapshot(loop))
         if msg_id == M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION:
-            return telemetry.attitude_quaternion(loop)
+            return telemetry.attitude_quaternion(telemetry.snapshot(loop))
         if msg_id == M.MAVLINK_MSG_ID_GPS_RAW_INT:
             return telemetry.gps_raw_int(loop, self._last_gps)
         if msg_id == M.MAVLINK_MSG_ID_VFR_HUD:
-            return telemetry.vfr_hud(loop)
+            return telemetry.vfr_hud(telemetry.snapshot(loop))
         if msg_id == M.MAVLINK_MSG_ID_BATTERY_STATUS:
             return telemetry.battery_status()
         if msg_id == M.MAVLINK_MSG_ID_MISSION_CURRENT:
