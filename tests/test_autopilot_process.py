@@ -74,7 +74,7 @@ os.environ.setdefault("MAVLINK20", "1")
 from pymavlink.dialects.v20 import common as mavlink
 
 from bridge.cli.main import main as sitl_main
-from bridge.px4.autopilot_client import ClientConfig, HilAutopilot, HilStep, circuit
+from bridge.px4.autopilot_client import ClientConfig, HilAutopilot, HilStep
 from bridge.px4.hil_decode import gps_reading, hil_state, sensor_readings
 from bridge.px4.hil_messages import SensorLatch, hil_gps, hil_sensor, hil_state_quaternion
 from bridge.px4.run import HOME_ELEVATION_M, HOME_LAT_DEG, HOME_LON_DEG, FlyRequest, build_world
@@ -87,6 +87,7 @@ from sitl.autopilot.flight.loop import (
     FlightResult,
     fly_mission,
 )
+from sitl.autopilot.mission.builders import circuit
 from sitl.autopilot.mission.files import MissionFile, load_mission, save_mission
 from sitl.autopilot.params import params_for
 from sitl.profile.actuators import controls_from_channels

@@ -70,6 +70,7 @@ from sitl.autopilot.flight.loop import (
     log_row,
     summarize,
 )
+from sitl.autopilot.mission.builders import circuit
 from sitl.autopilot.mission.executor import MissionItem
 from sitl.autopilot.params import AutopilotParams, params_for
 from sitl.model.state import Controls
@@ -135,7 +136,7 @@ class ClientConfig:
     """
 
     aircraft: AircraftProfile
-    mission: tuple[MissionItem, ...] | None = None  # None: ``circuit(home)``
+    mission: tuple[MissionItem, ...] | None = None  # None: ``builders.circuit(home)``
     home: LocalFrame | None = None
     use_truth: bool = False
     params: AutopilotParams | None = None
@@ -612,31 +613,3 @@ def write_outputs(result: ClientResult, summary_path: Path | None, log_path: Pat
 def print_line(text: str, out: IO[str]) -> None:
     """One line, flushed (scripts read it as it comes)."""
     print(text, file=out, flush=True)
-
-
-DEFAULT_LEG_M = 2500.0
-DEFAULT_ALT_REL_M = 300.0
-DEFAULT_FIRST_COURSE_DEG = 40.0  # KAEG runway 04, the simulator's default heading
-
-
-def circuit(
-    home: LocalFrame,
-    leg_m: float = DEFAULT_LEG_M,
-    alt_rel_m: float = DEFAULT_ALT_REL_M,
-    first_course_deg: float = DEFAULT_FIRST_COURSE_DEG,
-    legs: int = 3,
-) -> list[MissionItem]:
-    """A closed polygon of ``legs`` legs of ``leg_m`` [m] from home, turning right.
-
-    The first leg leaves home on ``first_course_deg`` [deg true]; the last waypoint is
-    home; all at ``alt_rel_m`` [m above home].
-    """
-    north = east = 0.0
-    items = []
-    for k in range(legs):
-        course = math.radians(first_course_deg) + k * 2.0 * math.pi / legs
-        north += leg_m * math.cos(course)
-        east += leg_m * math.sin(course)
-        lat, lon = home.to_geodetic(north, east)
-        items.append(MissionItem.waypoint(lat, lon, alt_rel_m))
-    return items
