@@ -16,13 +16,7 @@ import pytest
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink.dialects.v20 import common as mavlink
 
-from bridge.px4.hil_decode import (
-    HilState,
-    decode,
-    gps_reading,
-    hil_state,
-    sensor_readings,
-)
+from bridge.px4.hil_decode import HilState, decode, gps_reading, hil_state, sensor_readings
 from bridge.px4.hil_messages import (
     HilSensorFields,
     SensorLatch,

@@ -7,13 +7,7 @@ import math
 import pytest
 
 from bridge.mqtt import telemetry as mqtt_telemetry
-from bridge.mqtt.commands import (
-    CommandError,
-    FaultCommand,
-    ModeCommand,
-    WindCommand,
-    parse_command,
-)
+from bridge.mqtt.commands import CommandError, FaultCommand, ModeCommand, WindCommand, parse_command
 from bridge.mqtt.service import add_mqtt_arguments, mqtt_service_from_args
 from bridge.mqtt.url import PASSWORD_ENV, MqttConfig, parse_mqtt_url
 from sitl.autopilot.autopilot import Mode

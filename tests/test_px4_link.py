@@ -19,13 +19,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 
 from px4_peer import PtyStream, Px4Peer
 
-from bridge.px4.hil_messages import (
-    UNKNOWN_U16,
-    HilSensorFields,
-    SensorLatch,
-    hil_gps,
-    hil_sensor,
-)
+from bridge.px4.hil_messages import UNKNOWN_U16, HilSensorFields, SensorLatch, hil_gps, hil_sensor
 from bridge.px4.run import FlyRequest, build_world, speed_factor
 from sitl.profile.actuators import (
     ActuatorFunction,
@@ -34,13 +28,7 @@ from sitl.profile.actuators import (
     controls_from_channels,
 )
 from sitl.profile.aircraft import AircraftProfileError, load_aircraft, parse_profile
-from sitl.sensors import (
-    AccelReading,
-    BaroReading,
-    GpsFixType,
-    GpsReading,
-    GyroReading,
-)
+from sitl.sensors import AccelReading, BaroReading, GpsFixType, GpsReading, GyroReading
 
 FIELD_M = 1779.0
 PROCESS_TIMEOUT_S = 120.0

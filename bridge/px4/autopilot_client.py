@@ -39,7 +39,6 @@ flies its own (float64) copy of them: 1e-5 apart (any log column) after 40 s.
 
 import json
 import math
-import os
 import select
 import socket
 import time
@@ -50,10 +49,9 @@ from typing import IO, Any
 
 import numpy as np
 
-os.environ.setdefault("MAVLINK20", "1")
-from pymavlink.dialects.v20 import common as mavlink
-
+from bridge.mavlink.dialect import mavlink
 from bridge.mavlink.link_parts import Counters, FrameBuffer
+from bridge.mavlink.url import LinkUrlError, UrlProblem, parse_link_url
 from bridge.px4.hil_decode import (
     HilDecodeError,
     HilFrameReader,
@@ -67,6 +65,7 @@ from sitl.autopilot.estimator import Estimate, Estimator
 from sitl.autopilot.flight.log import LOG_COLUMNS, log_row
 from sitl.autopilot.flight.loop import DEFAULT_SETTLE_S
 from sitl.autopilot.flight.summary import FlightSummary, summarize
+from sitl.autopilot.mission.builders import circuit
 from sitl.autopilot.mission.executor import MissionItem
 from sitl.autopilot.params import AutopilotParams, params_for
 from sitl.geodesy import LocalFrame
@@ -112,14 +111,14 @@ class IdleError(ConnectionError):
 
 
 def parse_connect(text: str) -> tuple[str, int]:
-    """``tcp:HOST:PORT`` -> (host, port); ValueError names what is wrong."""
-    scheme, sep, rest = text.partition(":")
-    host, sep2, port_text = rest.rpartition(":")
-    if scheme != "tcp" or not sep or not sep2 or not host:
-        raise ValueError(f"--connect must be tcp:HOST:PORT, got {text!r}")
-    if not port_text.isdigit() or not 0 < int(port_text) < 65536:
-        raise ValueError(f"--connect: port must be 1..65535, got {port_text!r}")
-    return host, int(port_text)
+    """``tcp:HOST:PORT`` (bridge.mavlink.url) -> (host, port); ValueError names what is wrong."""
+    try:
+        url = parse_link_url(text, ("tcp",))
+    except LinkUrlError as error:
+        if error.problem is UrlProblem.PORT:
+            raise ValueError(f"--connect: {error}") from None
+        raise ValueError(f"--connect must be tcp:HOST:PORT, got {text!r}") from None
+    return url.host, url.port
 
 
 @dataclass(frozen=True)
@@ -133,7 +132,7 @@ class ClientConfig:
     """
 
     aircraft: AircraftProfile
-    mission: tuple[MissionItem, ...] | None = None  # None: ``circuit(home)``
+    mission: tuple[MissionItem, ...] | None = None  # None: ``builders.circuit(home)``
     home: LocalFrame | None = None
     use_truth: bool = False
     params: AutopilotParams | None = None
@@ -610,31 +609,3 @@ def write_outputs(result: ClientResult, summary_path: Path | None, log_path: Pat
 def print_line(text: str, out: IO[str]) -> None:
     """One line, flushed (scripts read it as it comes)."""
     print(text, file=out, flush=True)
-
-
-DEFAULT_LEG_M = 2500.0
-DEFAULT_ALT_REL_M = 300.0
-DEFAULT_FIRST_COURSE_DEG = 40.0  # KAEG runway 04, the simulator's default heading
-
-
-def circuit(
-    home: LocalFrame,
-    leg_m: float = DEFAULT_LEG_M,
-    alt_rel_m: float = DEFAULT_ALT_REL_M,
-    first_course_deg: float = DEFAULT_FIRST_COURSE_DEG,
-    legs: int = 3,
-) -> list[MissionItem]:
-    """A closed polygon of ``legs`` legs of ``leg_m`` [m] from home, turning right.
-
-    The first leg leaves home on ``first_course_deg`` [deg true]; the last waypoint is
-    home; all at ``alt_rel_m`` [m above home].
-    """
-    north = east = 0.0
-    items = []
-    for k in range(legs):
-        course = math.radians(first_course_deg) + k * 2.0 * math.pi / legs
-        north += leg_m * math.cos(course)
-        east += leg_m * math.sin(course)
-        lat, lon = home.to_geodetic(north, east)
-        items.append(MissionItem.waypoint(lat, lon, alt_rel_m))
-    return items

@@ -14,17 +14,13 @@ ATTITUDE, VFR_HUD) so that a ground station still shows the flight.
 """
 
 import math
-import os
-import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
 import numpy as np
 
-os.environ.setdefault("MAVLINK20", "1")
-from pymavlink import mavutil
-from pymavlink.dialects.v20 import common as mavlink
-
+from bridge.mavlink.dialect import mavlink, mavutil
+from bridge.mavlink.url import LinkUrlError, parse_link_url
 from bridge.recording.format import (
     US_PER_S,
     VEHICLE_SYSTEM_ID,
@@ -32,11 +28,17 @@ from bridge.recording.format import (
     float32,
     time_us,
 )
-from bridge.recording.reader import Recording
+from bridge.recording.reader import Recording, TruthSamples
+from bridge.run.cursor import EventCursor
+from bridge.run.pacer import Pacer
+from bridge.vehicle.modes import identity_named
+from bridge.vehicle.telemetry import Snapshot, attitude, global_position_int, heartbeat, vfr_hud
 from sitl import frames
+from sitl.autopilot.autopilot import Mode
 from sitl.geodesy import LocalFrame
 from sitl.model.state import Controls
 from sitl.profile.aircraft import AircraftProfile
+from sitl.sim.faults import ScheduledFault
 from sitl.sim.simulation import CrashError, NonFiniteStateError
 from sitl.sim.world import World, WorldConfig
 
@@ -174,7 +176,7 @@ def check_replay(
     compare()
     ended = None
     steps = 0
-    next_fault = 0
+    fault_cursor: EventCursor[ScheduledFault] = EventCursor()
     for k in range(n_steps):
         recorded_us = time_us(recording.controls_time_s[k])
         if recorded_us != time_us(simulation.time_s):
@@ -183,11 +185,8 @@ def check_replay(
                 f"replay is at t = {simulation.time_s:.6f} s (steps missing from the record)"
             )
             break
-        while next_fault < len(faults) and faults[next_fault].time_s <= (
-            simulation.time_s + FAULT_TIME_SLACK_S
-        ):
-            world.inject(faults[next_fault])
-            next_fault += 1
+        for fault in fault_cursor.due(faults, simulation.time_s, FAULT_TIME_SLACK_S):
+            world.inject(fault)
         try:
             world.step(Controls(*recording.controls[k]))
         except CrashError as error:  # the state is the crash's: compare it too
@@ -231,32 +230,26 @@ def check_replay(
 
 GCS_SCHEMES = ("udpout", "udp", "udpin", "udpbcast", "tcp", "tcpin")
 HEARTBEAT_INTERVAL_US = US_PER_S  # 1 Hz (PROTOCOL.md section 2)
-# ArduPlane identity (PROTOCOL.md section 2): a fixed wing flown by ArduPilot, AUTO mode
-ARDUPLANE_AUTO = 10
-MAV_MODE_FLAG_AUTO_ARMED = (
-    mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
-    | mavlink.MAV_MODE_FLAG_SAFETY_ARMED
-    | mavlink.MAV_MODE_FLAG_AUTO_ENABLED
-)
 
 
 def parse_gcs_url(url: str) -> str:
-    """Check a ground-station URL (SCHEME:HOST:PORT); ValueError names what is wrong."""
-    scheme, _, rest = url.partition(":")
-    host, _, port = rest.rpartition(":")
-    if scheme not in GCS_SCHEMES or not host or not port.isdigit() or not 0 < int(port) < 65536:
+    """Check a ground-station URL (SCHEME:HOST:PORT, bridge.mavlink.url); ValueError if bad."""
+    try:
+        parse_link_url(url, GCS_SCHEMES)
+    except LinkUrlError as error:
         raise ValueError(
-            f"bad ground-station URL {url!r}: expected SCHEME:HOST:PORT with SCHEME one of "
-            f"{', '.join(GCS_SCHEMES)} (e.g. udpout:127.0.0.1:14550)"
-        )
+            f"bad ground-station URL {url!r}: {error} (e.g. udpout:127.0.0.1:14550)"
+        ) from None
     return url
 
 
 def synthesized_frames(recording: Recording) -> Iterator[tuple[int, bytes]]:
     """Vehicle telemetry made from the recorded truth: (us since epoch, frame).
 
-    HEARTBEAT at 1 Hz (ArduPlane identity), GLOBAL_POSITION_INT, ATTITUDE and VFR_HUD
-    at each truth sample, from system 1, component 1.
+    The live vehicle's builders (bridge.vehicle.telemetry) on a snapshot of each
+    truth sample: HEARTBEAT at 1 Hz (ArduPlane, AUTO, armed), GLOBAL_POSITION_INT
+    (height above the field), ATTITUDE and VFR_HUD at each sample, from system 1,
+    component 1. The truth has the true airspeed only, and no throttle (0).
     """
     mav = mavlink.MAVLink(None, srcSystem=VEHICLE_SYSTEM_ID, srcComponent=1)
     truth = recording.truth
@@ -264,48 +257,41 @@ def synthesized_frames(recording: Recording) -> Iterator[tuple[int, bytes]]:
     ground = 0.0
     if recording.config is not None:
         ground = recording.config["environment"].get("ground_alt_m") or 0.0
+    identity = identity_named("ardupilot")
     next_heartbeat = 0
     for i in range(len(truth)):
         t_us = time_us(truth.time_s[i])
         stamp = epoch + t_us
         if t_us >= next_heartbeat:
-            heartbeat = mavlink.MAVLink_heartbeat_message(
-                mavlink.MAV_TYPE_FIXED_WING,
-                mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA,
-                MAV_MODE_FLAG_AUTO_ARMED,
-                ARDUPLANE_AUTO,
-                mavlink.MAV_STATE_ACTIVE,
-                3,
-            )
-            yield stamp, heartbeat.pack(mav)
+            beat = heartbeat(identity, Mode.AUTO, True, mavlink.MAV_STATE_ACTIVE)
+            yield stamp, beat.pack(mav)
             next_heartbeat = t_us + HEARTBEAT_INTERVAL_US
-        roll, pitch, yaw = frames.quaternion_to_euler(*truth.quaternion[i])
-        p, q, r = truth.rates_radps[i]
-        vn, ve, vd = truth.velocity_ned_mps[i]
-        boot_ms = t_us // 1000
-        heading_cdeg = round(math.degrees(yaw) % 360.0 * 100.0) % 36000
-        position = mavlink.MAVLink_global_position_int_message(
-            boot_ms,
-            round(truth.lat_deg[i] * 1e7),
-            round(truth.lon_deg[i] * 1e7),
-            round(truth.alt_m[i] * 1e3),
-            round((truth.alt_m[i] - ground) * 1e3),
-            round(vn * 100.0),
-            round(ve * 100.0),
-            round(vd * 100.0),
-            heading_cdeg,
-        )
-        yield stamp, position.pack(mav)
-        yield stamp, mavlink.MAVLink_attitude_message(boot_ms, roll, pitch, yaw, p, q, r).pack(mav)
-        hud = mavlink.MAVLink_vfr_hud_message(
-            truth.true_airspeed_mps[i],
-            math.hypot(vn, ve),
-            heading_cdeg // 100,
-            0,
-            truth.alt_m[i],
-            -vd,
-        )
-        yield stamp, hud.pack(mav)
+        s = _truth_snapshot(truth, i, t_us // 1000)
+        yield stamp, global_position_int(s, ground).pack(mav)
+        yield stamp, attitude(s).pack(mav)
+        yield stamp, vfr_hud(s).pack(mav)
+
+
+def _truth_snapshot(truth: TruthSamples, i: int, time_boot_ms: int) -> Snapshot:
+    """The truth sample ``i`` as a telemetry snapshot (true airspeed, no throttle)."""
+    w, x, y, z = (float(c) for c in truth.quaternion[i])
+    roll, pitch, yaw = frames.quaternion_to_euler(w, x, y, z)
+    p, q, r = (float(c) for c in truth.rates_radps[i])
+    vn, ve, vd = (float(c) for c in truth.velocity_ned_mps[i])
+    return Snapshot(
+        time_boot_ms=time_boot_ms,
+        lat_deg=float(truth.lat_deg[i]),
+        lon_deg=float(truth.lon_deg[i]),
+        alt_msl_m=float(truth.alt_m[i]),
+        velocity_ned_mps=(vn, ve, vd),
+        roll_rad=roll,
+        pitch_rad=pitch,
+        heading_rad=yaw,
+        rates_body_radps=(p, q, r),
+        quaternion=(w, x, y, z),
+        airspeed_mps=float(truth.true_airspeed_mps[i]),
+        throttle=0.0,
+    )
 
 
 def gcs_frames(recording: Recording) -> tuple[str, list[tuple[int, bytes]]]:
@@ -323,24 +309,20 @@ def stream_to_gcs(
 ) -> int:
     """Send the ground station's frames to ``url`` at ``speed`` x the recorded pace.
 
-    ``speed`` math.inf: as fast as possible. Returns the number of frames sent.
+    ``speed`` math.inf: as fast as possible. Returns the number of frames sent. The
+    stream keeps the recorded pace: frames late after a stall go out at once.
     """
-    if not (speed > 0.0):
-        raise ValueError(f"speed must be > 0, got {speed}")
+    pacer = Pacer(speed, max_lag_s=math.inf, min_sleep_s=0.0)  # (ValueError: speed <= 0)
     parse_gcs_url(url)
     _, to_send = gcs_frames(recording)
     if not to_send:
         raise ReplayError(f"{recording.path}: nothing to stream (no vehicle frames, no truth)")
-    connection = mavutil.mavlink_connection(url, source_system=VEHICLE_SYSTEM_ID)
+    connection = mavutil().mavlink_connection(url, source_system=VEHICLE_SYSTEM_ID)
     try:
         first = to_send[0][0]
-        wall_start = time.monotonic()
+        pacer.start(0.0)
         for n, (stamp, frame) in enumerate(to_send, 1):
-            if math.isfinite(speed):
-                due = wall_start + (stamp - first) / US_PER_S / speed
-                delay = due - time.monotonic()
-                if delay > 0.0:
-                    time.sleep(delay)  # pacing to the recorded clock
+            pacer.wait((stamp - first) / US_PER_S)  # [s] since the first frame
             connection.write(frame)
             if progress is not None and (n % 500 == 0 or n == len(to_send)):
                 progress(n, len(to_send))

@@ -34,21 +34,24 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
-from bridge.mavlink.endpoints import Endpoint, Peer, mavlink, open_endpoints
+from bridge.mavlink.dialect import mavlink
+from bridge.mavlink.endpoints import Endpoint, Peer, open_endpoints
 from bridge.mavlink.link_parts import Counters
 from bridge.mavlink.signing import Signer, SigningConfig
+from bridge.run.cursor import EventCursor
 from bridge.vehicle import telemetry
 from bridge.vehicle.commands import ACK_SENT, VehicleCommands, is_message_id
 from bridge.vehicle.mission_protocol import MissionHost, MissionProtocol
 from bridge.vehicle.modes import decode_set_mode_message, identity_named
 from bridge.vehicle.params_protocol import ParamsHost, ParamsProtocol
-from sitl.autopilot.autopilot import Mode, PilotInput
+from sitl.autopilot.autopilot import AutopilotEvent, Mode, PilotInput
 from sitl.autopilot.flight.loop import FlightLoop
 from sitl.autopilot.mission.executor import MissionItem
 from sitl.autopilot.param_table import ParamTable, SetResult
 from sitl.geodesy import LocalFrame
 from sitl.sensors import GpsReading
 from sitl.sim.faults import ScheduledFault
+from sitl.sim.world import Event as WorldEvent
 
 TICK_S = 0.01  # simulated seconds between looks at the links (100 Hz)
 M = mavlink
@@ -193,8 +196,8 @@ class MavlinkVehicle:
         self._heartbeat_due_s = 0.0
         self._beat_wall_s = 0.0  # (slower than real time: still 1 Hz of wall time at least)
         self._sent_state: tuple[Mode, bool] | None = None
-        self._events_seen = 0
-        self._world_events_seen = 0
+        self._events: EventCursor[AutopilotEvent] = EventCursor()
+        self._world_events: EventCursor[WorldEvent] = EventCursor()
         self._seq_reported: int | None = None
         self._home_reported: LocalFrame | None = None
         self._last_gps: GpsReading | None = None
@@ -253,8 +256,8 @@ class MavlinkVehicle:
             (self.sysid, self.compid),
         )
         self._adopt(loop)
-        self._events_seen = len(loop.autopilot.events)
-        self._world_events_seen = len(loop.world.events)
+        self._events.skip(loop.autopilot.events)
+        self._world_events.skip(loop.world.events)
 
     def _adopt(self, loop: FlightLoop) -> None:
         """The autopilot's mission (set by the runner, or by another service) on the wire."""
@@ -344,15 +347,18 @@ class MavlinkVehicle:
         if msg_id == M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT:
             # none until the estimator has settled: a position of 0, 0 (and the field's
             # elevation below home) would reach MAVSDK and MAVProxy as a real one
-            return telemetry.global_position_int(loop, home) if loop.active else None
+            if not loop.active:
+                return None
+            home_alt = home.alt_msl_m if home is not None else 0.0
+            return telemetry.global_position_int(telemetry.snapshot(loop), home_alt)
         if msg_id == M.MAVLINK_MSG_ID_ATTITUDE:
-            return telemetry.attitude(loop)
+            return telemetry.attitude(telemetry.snapshot(loop))
         if msg_id == M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION:
-            return telemetry.attitude_quaternion(loop)
+            return telemetry.attitude_quaternion(telemetry.snapshot(loop))
         if msg_id == M.MAVLINK_MSG_ID_GPS_RAW_INT:
             return telemetry.gps_raw_int(loop, self._last_gps)
         if msg_id == M.MAVLINK_MSG_ID_VFR_HUD:
-            return telemetry.vfr_hud(loop)
+            return telemetry.vfr_hud(telemetry.snapshot(loop))
         if msg_id == M.MAVLINK_MSG_ID_BATTERY_STATUS:
             return telemetry.battery_status()
         if msg_id == M.MAVLINK_MSG_ID_MISSION_CURRENT:
@@ -428,8 +434,7 @@ class MavlinkVehicle:
             self._broadcast(telemetry.home_position(home, loop))
 
     def _report_events(self, loop: FlightLoop) -> None:
-        events = loop.autopilot.events
-        for event in events[self._events_seen :]:
+        for event in self._events.new(loop.autopilot.events):
             severity = SEVERITY.get(event.kind, M.MAV_SEVERITY_INFO)
             if event.seq is not None and event.kind in MISSION_EVENT_KINDS:
                 # ArduPlane's words, in the wire numbering the ground stations use
@@ -442,12 +447,9 @@ class MavlinkVehicle:
                 self.text(severity, f"Mission: item #{self.missions.wire_seq(event.seq)} started")
             else:
                 self.text(severity, event.message)
-        self._events_seen = len(events)
-        world_events = loop.world.events
-        for world_event in world_events[self._world_events_seen :]:
+        for world_event in self._world_events.new(loop.world.events):
             severity = SEVERITY.get(world_event.kind, M.MAV_SEVERITY_NOTICE)
             self.text(severity, world_event.message)
-        self._world_events_seen = len(world_events)
 
     def text(self, severity: int, text: str) -> None:
         """STATUSTEXT to every peer (chunked when long), with a fresh id."""

@@ -7,18 +7,7 @@ import numpy as np
 from sitl import frames
 from sitl.compile.jit import kernel
 from sitl.model import aerodynamics
-from sitl.model.layout import (
-    E_WIND_D,
-    E_WIND_E,
-    E_WIND_N,
-    X_Q0,
-    X_Q1,
-    X_Q2,
-    X_Q3,
-    X_U,
-    X_V,
-    X_W,
-)
+from sitl.model.layout import E_WIND_D, E_WIND_E, E_WIND_N, X_Q0, X_Q1, X_Q2, X_Q3, X_U, X_V, X_W
 
 # Slots of the outputs vector
 O_AIRSPEED = 0  # true airspeed [m/s]

@@ -19,13 +19,7 @@ from dataclasses import dataclass
 from sitl import frozen
 from sitl.constants import DEG
 from sitl.model.truth import Truth
-from sitl.sensors.noise import (
-    FaultEffects,
-    NoiseSpec,
-    Seed,
-    Sensor,
-    white_sigma_from_density,
-)
+from sitl.sensors.noise import FaultEffects, NoiseSpec, Seed, Sensor, white_sigma_from_density
 
 # PX4's IMU integration rate: parameter IMU_INTEG_RATE, default 250 Hz, and the rate of
 # HIL_SENSOR that PX4 SITL expects (PROTOCOL.md section 1).

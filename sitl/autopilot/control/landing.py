@@ -38,11 +38,7 @@ from sitl.autopilot.control.attitude import (
     roll_step,
 )
 from sitl.autopilot.control.guidance import GuidanceOutput, Vector2
-from sitl.autopilot.control.takeoff import (
-    LINE_LENGTH_M,
-    RunwayLine,
-    ground_steering_rudder,
-)
+from sitl.autopilot.control.takeoff import LINE_LENGTH_M, RunwayLine, ground_steering_rudder
 from sitl.autopilot.control.tecs import TecsOutput, TecsState, tecs_step
 from sitl.autopilot.estimator import Estimate
 from sitl.autopilot.mission.executor import NavPosition

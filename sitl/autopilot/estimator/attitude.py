@@ -23,13 +23,7 @@ import numpy as np
 
 from sitl import frames
 from sitl.autopilot.estimator.config import EstimatorConfig
-from sitl.autopilot.estimator.geometry import (
-    ZERO,
-    Quaternion,
-    Vector,
-    cross,
-    norm,
-)
+from sitl.autopilot.estimator.geometry import ZERO, Quaternion, Vector, cross, norm
 from sitl.compile.jit import kernel
 
 # What mahony_step is given (bits of its ``inputs``)
