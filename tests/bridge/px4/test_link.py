@@ -14,9 +14,6 @@ import sys
 from pathlib import Path
 
 import pytest
-
-sys.path.insert(0, str(Path(__file__).parent))
-
 from px4_peer import PtyStream, Px4Peer
 
 from bridge.px4.hil_messages import (
@@ -41,6 +38,8 @@ from sitl.sensors import (
     GpsReading,
     GyroReading,
 )
+
+pytestmark = pytest.mark.process  # a `sitl fly --autopilot px4` process and a PX4 peer
 
 FIELD_M = 1779.0
 PROCESS_TIMEOUT_S = 120.0
@@ -405,7 +404,7 @@ def test_controls_from_channels_clips_and_refuses_non_finite():
 def _profile_with(actuators: object) -> dict:
     import tomllib
 
-    text = (Path(__file__).parents[1] / "sitl" / "profile" / "data" / "c172.toml").read_text()
+    text = (Path(__file__).parents[3] / "sitl" / "profile" / "data" / "c172.toml").read_text()
     document = tomllib.loads(text)
     document["actuators"] = actuators
     return document

@@ -8,7 +8,7 @@ import pytest
 
 from sitl.profile.aircraft import list_aircraft
 
-PARAMS_DIR = Path(__file__).resolve().parents[1] / "missions" / "px4"
+PARAMS_DIR = Path(__file__).resolve().parents[3] / "missions" / "px4"
 MAV_PARAM_TYPE_INT32 = 6
 MAV_PARAM_TYPE_REAL32 = 9
 PX4_PARAM_NAME_MAX = 16  # param_id is char[16]

@@ -14,6 +14,8 @@ from bridge.mqtt.service import add_mqtt_arguments, mqtt_service_from_args
 from bridge.mqtt.telemetry import EVENTS_QOS, Message
 from bridge.mqtt.url import parse_mqtt_url
 
+pytestmark = pytest.mark.process  # real mosquitto brokers
+
 SECRET = "pa55-w0rd-never-logged"
 
 

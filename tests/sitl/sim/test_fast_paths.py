@@ -17,6 +17,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 from sitl.environment.conditions import Environment
 from sitl.profile.aircraft import load_aircraft
@@ -104,6 +105,7 @@ def _estimates(disable_jit: bool) -> np.ndarray:
     return np.array(json.loads(out.stdout))
 
 
+@pytest.mark.build
 def test_compiled_and_interpreted_mahony_agree_bit_for_bit():
     compiled, interpreted = _estimates(False), _estimates(True)
     assert compiled.shape == (2000, 10)

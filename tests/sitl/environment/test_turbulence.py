@@ -342,6 +342,7 @@ print(json.dumps([gen.step(60.0 + 0.1 * k, 30.0) for k in range(300)]))
 """
 
 
+@pytest.mark.build
 def test_compiled_and_interpreted_agree():
     def start(disable_jit: bool) -> subprocess.Popen[str]:
         env = {**os.environ, "NUMBA_DISABLE_JIT": "1" if disable_jit else "0"}

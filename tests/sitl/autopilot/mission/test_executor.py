@@ -4,7 +4,6 @@ and the autopilot changes mode on its events."""
 import math
 
 import pytest
-from test_autopilot_control import estimate
 
 from sitl.autopilot.autopilot import Autopilot, Mode
 from sitl.autopilot.control.guidance import LocalFrame
@@ -16,6 +15,7 @@ from sitl.autopilot.mission.executor import (
     NavPosition,
 )
 from sitl.autopilot.params import C172_PARAMS
+from tests.sitl.autopilot.control.test_laws import estimate
 
 HOME = LocalFrame(35.0, -106.0, 1600.0)
 

@@ -79,6 +79,7 @@ def shaft_only(x, u, a, e, seconds, dt=0.002):
 JSBSIM_TOLERANCE = {0.0: 0.01, 1000.0: 0.08}
 
 
+@pytest.mark.reference
 @pytest.mark.parametrize("alt_m", [0.0, 1000.0])
 def test_full_throttle_thrust_matches_jsbsim_and_falls_with_airspeed(alt_m):
     ref = pytest.importorskip("jsbsim_reference")
@@ -91,6 +92,7 @@ def test_full_throttle_thrust_matches_jsbsim_and_falls_with_airspeed(alt_m):
     assert ours[70.0] < 0.9 * ours[0.0]
 
 
+@pytest.mark.reference
 def test_part_throttle_thrust_at_the_cruise_trim_matches_jsbsim():
     ref = pytest.importorskip("jsbsim_reference")
     cruise = ref.trim_44mps_1000m()

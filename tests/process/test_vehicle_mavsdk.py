@@ -32,7 +32,7 @@ from sitl.autopilot.control.guidance import LocalFrame
 
 pytest.importorskip("mavsdk.asyncio", reason="pip install mavsdk (the test extra)")
 
-CLIENT = Path(__file__).parent / "clients" / "mavsdk_mission.py"
+CLIENT = Path(__file__).parents[1] / "support" / "clients" / "mavsdk_mission.py"
 HOME = LocalFrame(HOME_LAT_DEG, HOME_LON_DEG, HOME_ELEVATION_M)
 SPEED = "8"  # x real time (module docstring)
 TAKEOFF_ALONG_M = 1000.0  # the take-off item's position: the runway course from home

@@ -27,8 +27,10 @@ from bridge.cli.main import main
 from bridge.recording.reader import load_recording
 from bridge.recording.replay import ReplayError, check_replay, parse_gcs_url, stream_to_gcs
 
-GOLDEN = Path(__file__).parent / "golden" / "c172_circuit.tlog"
-MISSIONS = Path(__file__).parent.parent / "missions"
+pytestmark = pytest.mark.process  # sitl processes, a PX4 peer and a ground station
+
+GOLDEN = Path(__file__).parents[2] / "golden" / "c172_circuit.tlog"
+MISSIONS = Path(__file__).parents[3] / "missions"
 EXPECTED = tomllib.loads((GOLDEN.with_suffix(".toml")).read_text())
 DURATION_S = 20.0
 

@@ -36,7 +36,7 @@ from sitl.autopilot.mission.files import (
     write_waypoints,
 )
 
-MISSIONS = Path(__file__).resolve().parent.parent / "missions"
+MISSIONS = Path(__file__).resolve().parents[4] / "missions"
 HOME = (35.0844, -106.6504, 1632.0)
 EARTH_RADIUS_M = 6371008.8  # IUGG mean radius: an independent check of distances
 

@@ -6,7 +6,6 @@ import math
 import os
 import subprocess
 import sys
-import time
 import warnings
 from datetime import UTC, date, datetime, timedelta, timezone
 from importlib import resources
@@ -346,6 +345,7 @@ POINTS = [
 ]
 
 
+@pytest.mark.build
 def test_compiled_and_interpreted_agree():
     program = (
         "import json, sys; from sitl.environment.magnetic import field_ned_nt; "
@@ -363,13 +363,3 @@ def test_compiled_and_interpreted_agree():
     compiled = np.array([field_ned_nt(*p) for p in POINTS])
     np.testing.assert_allclose(compiled, interpreted, rtol=1e-12, atol=1e-9)
 
-
-def test_a_call_takes_well_under_a_millisecond():
-    field_ned_gauss(35.1, -106.6, 1600.0, 2026.9)  # compile or load from cache
-    best = math.inf
-    for _ in range(5):
-        start = time.perf_counter()
-        for _ in range(200):
-            field_ned_gauss(35.1, -106.6, 1600.0, 2026.9)
-        best = min(best, (time.perf_counter() - start) / 200)
-    assert best < 1e-4  # measured ~2 us

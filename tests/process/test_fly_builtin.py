@@ -389,7 +389,7 @@ def test_listening_endpoints_take_the_bind_address():
 
 # --- a mission script (missions/scripts/fly_plan.py, real MAVSDK) against our vehicle
 
-SCRIPT = Path(__file__).resolve().parents[1] / "missions" / "scripts" / "fly_plan.py"
+SCRIPT = Path(__file__).resolve().parents[2] / "missions" / "scripts" / "fly_plan.py"
 SHORT = (
     waypoint(1500.0, 0.0, 300.0),
     waypoint(1500.0, 1500.0, 300.0),

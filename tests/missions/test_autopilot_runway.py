@@ -32,7 +32,7 @@ from sitl.profile.aircraft import load_aircraft
 from sitl.sim.trim import steady_engine
 from sitl.sim.world import WorldConfig
 
-PLAN = Path(__file__).resolve().parent.parent / "missions" / "kaeg-runway-circuit.plan"
+PLAN = Path(__file__).resolve().parents[2] / "missions" / "kaeg-runway-circuit.plan"
 RUNWAY_HEADING_DEG = 40.0  # KAEG runway 04, true (missions/README.md)
 SEED = 1
 MAX_FLIGHT_S = 800.0

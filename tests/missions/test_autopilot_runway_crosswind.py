@@ -7,15 +7,15 @@ Measured in the comments; one flight of about 490 s, 20-40 s of wall time.
 """
 
 import pytest
-from test_autopilot_runway import (
+
+from sitl.environment.wind import SteadyWind
+from tests.missions.test_autopilot_runway import (
     RunwayFlight,
     first_event,
     fly_runway_circuit,
     landing_touchdowns,
     sample_at,
 )
-
-from sitl.environment.wind import SteadyWind
 
 
 @pytest.fixture(scope="module")

@@ -179,6 +179,7 @@ def _mavlogdump() -> list[str]:
     return [sys.executable, script]
 
 
+@pytest.mark.process
 def test_mavlogdump_reads_every_message(recorded):
     path, *_ = recorded
     done = subprocess.run(
@@ -190,6 +191,7 @@ def test_mavlogdump_reads_every_message(recorded):
     assert CONFIG_PREFIX.strip() in done.stdout
 
 
+@pytest.mark.process
 def test_mavlogdump_filters_and_shows_the_truth(recorded):
     path, *_ = recorded
     done = subprocess.run(

@@ -20,7 +20,7 @@ import pytest
 
 from sitl.compile import jit
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 BUILD_TIMEOUT_S = 900.0  # wall: a cold build on a busy 2-core machine
 RUN_TIMEOUT_S = 300.0
 

@@ -32,7 +32,7 @@ from bridge.run.summary import FlightReport
 from sitl.environment.wind import SteadyWind, parse_wind
 from sitl.profile.aircraft import load_aircraft
 
-GOLDEN_DIR = Path(__file__).parent / "golden_missions"
+GOLDEN_DIR = Path(__file__).parents[1] / "golden_missions"
 GOLDEN = sorted(GOLDEN_DIR.glob("*.toml"))
 BOUNDS = (
     "cross_track_max_m",
@@ -110,6 +110,7 @@ def test_golden_mission_in_process(path: Path) -> None:
 SEPARATE = [p for p in GOLDEN if load_golden(p).get("separate_process")]
 
 
+@pytest.mark.process
 @pytest.mark.parametrize("path", SEPARATE, ids=[p.stem for p in SEPARATE])
 def test_golden_mission_with_the_autopilot_in_a_separate_process(
     path: Path, tmp_path: Path

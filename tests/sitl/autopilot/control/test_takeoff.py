@@ -10,7 +10,6 @@ import math
 from dataclasses import replace
 
 import pytest
-from test_autopilot_runway import runway_start_config
 
 from sitl.autopilot.autopilot import Autopilot, Mode
 from sitl.autopilot.control.guidance import LocalFrame
@@ -21,6 +20,7 @@ from sitl.autopilot.flight.loop import FlightLoop
 from sitl.autopilot.mission.executor import MissionItem
 from sitl.autopilot.params import C172_PARAMS
 from sitl.model.state import Controls
+from tests.missions.test_autopilot_runway import runway_start_config
 
 HOME = LocalFrame(35.1452, -106.7953, 1779.0)  # KAEG reference point, field elevation
 HEADING_RAD = math.radians(40.0)
