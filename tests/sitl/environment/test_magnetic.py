@@ -362,4 +362,3 @@ def test_compiled_and_interpreted_agree():
     interpreted = np.array(json.loads(out.stdout))
     compiled = np.array([field_ned_nt(*p) for p in POINTS])
     np.testing.assert_allclose(compiled, interpreted, rtol=1e-12, atol=1e-9)
-
