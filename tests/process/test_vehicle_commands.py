@@ -4,7 +4,6 @@ clear; the heartbeat sent at once after a change; every frame to the recorder's 
 """
 
 import math
-import time
 
 import pytest
 from vehicle_harness import HOME, Gcs, VehicleHarness, distance_m
@@ -39,23 +38,39 @@ def vehicle_beat(gcs: Gcs, condition, timeout_s: float = 1.3):
 
 def test_mode_changes_by_every_encoding_and_the_heartbeat_follows_at_once(flying):
     harness, gcs, _ = flying
-    delays = []
-    for send, mode in (
+    sink = harness.vehicle.frame_sink
+    sent: list[tuple[float, bytes]] = []  # every frame out, at its simulated time [s]
+
+    def stamped(frame: bytes, out: bool) -> None:
+        sink(frame, out)
+        if out:
+            sent.append((harness.loop.time_s, frame))
+
+    changes = (
         (lambda: gcs.command(M.MAV_CMD_DO_SET_MODE, 1, Mode.AUTO), Mode.AUTO),  # ArduPilot
         (lambda: gcs.command(M.MAV_CMD_DO_SET_MODE, 1, 4, 5), Mode.RTL),  # PX4 (AUTO, RTL)
         (lambda: gcs.command(M.MAV_CMD_DO_SET_MODE, M.MAV_MODE_STABILIZE_ARMED), Mode.FBWA),
         (lambda: gcs.command(M.MAV_CMD_NAV_LOITER_UNLIM), Mode.LOITER),
         (lambda: gcs.command(M.MAV_CMD_NAV_RETURN_TO_LAUNCH), Mode.RTL),
         (lambda: gcs.command(M.MAV_CMD_MISSION_START), Mode.AUTO),
-    ):
-        ack = send()
-        assert ack.result == M.MAV_RESULT_ACCEPTED, mode
-        acked = time.perf_counter()
-        vehicle_beat(gcs, lambda m, n=int(mode): m.custom_mode == n)
-        delays.append(time.perf_counter() - acked)
-        assert harness.loop.autopilot.mode is mode
-    print(f"ACK -> heartbeat with the new mode: max {max(delays) * 1000:.0f} ms (4x real time)")
-    assert max(delays) < 0.5  # at once, not at the next 1 Hz beat (0.25 s wall at 4x)
+    )
+    harness.vehicle.frame_sink = stamped
+    try:
+        for send, mode in changes:
+            ack = send()
+            assert ack.result == M.MAV_RESULT_ACCEPTED, mode
+            vehicle_beat(gcs, lambda m, n=int(mode): m.custom_mode == n)
+            assert harness.loop.autopilot.mode is mode
+    finally:
+        harness.vehicle.frame_sink = sink
+    # at once: the heartbeat with the new mode goes out in the tick that sent the ACK
+    # (simulated time, so a loaded machine cannot fail it), not at the next 1 Hz beat
+    parser = M.MAVLink(None)
+    out = [(t, parser.parse_buffer(frame)[0]) for t, frame in sent]
+    acks = [(i, t) for i, (t, m) in enumerate(out) if m.get_type() == "COMMAND_ACK"]
+    for (i, acked_s), (_, mode) in zip(acks, changes, strict=True):
+        beat_s, beat = next((t, m) for t, m in out[i:] if m.get_type() == "HEARTBEAT")
+        assert (beat.custom_mode, beat_s) == (mode, acked_s), mode
 
 
 def test_speed_takeoff_reposition_home_and_set_current(flying):
