@@ -7,7 +7,7 @@ air density, V = sqrt(2 W / (rho S C_L0)), whatever the pitch, and
 
 1. the book's 44 m/s cruise (sea level) cannot be flown 1000 m above Albuquerque
    (2632 m MSL), where level flight is 50.1 m/s: TECS trades height for the speed it
-   can never reach (tests/test_autopilot_sensors.py measures 1.55 m/s of sink);
+   can never reach (tests/missions/test_autopilot_sensors.py measures 1.55 m/s of sink);
 2. a level turn needs load factor 1/cos(bank), which the book can only get from
    speed, V / sqrt(cos bank): 3.2% more at 20 deg, 14% more at 40 deg, so the
    autopilot's bank limit is 20 deg for it (the c172 needs 2 deg more alpha at 40 deg);

@@ -7,7 +7,7 @@
 # Ports on the host (loopback only): 1883 MQTT. The simulator sends MAVLink to a ground
 # station on the host (QGroundControl, MAVProxy: UDP 14550) and to an SDK (MAVSDK: UDP
 # 14540) through host.docker.internal. Not run on the project's machines (no Docker
-# engine there); tests/test_docker_files.py checks that every sitl command here parses.
+# engine there); tests/process/test_docker_files.py checks that every sitl command here parses.
 name: sitl-bridge
 
 services:
@@ -77,7 +77,7 @@ services:
   ## PX4 publishes no runtime image: build px4_sitl_default into an image of your own
   ## (PX4-Autopilot's Tools/setup/ubuntu.sh or the px4io/px4-dev images) and name it
   ## here. The simulator is the lockstep TCP server on 4560; PX4 connects to it.
-  ## (Lines with one # are the services; tests/test_docker_files.py parses them too.)
+  ## (Lines with one # are the services; tests/process/test_docker_files.py parses them too.)
   # sitl-px4:
   #   image: sitl-bridge:local
   #   command: [fly, --autopilot, px4, --aircraft, c172, --port, "4560", --bind, 0.0.0.0, --speed, "1"]

@@ -3,7 +3,7 @@
     python missions/build_missions.py [OUT_DIR]     (default: this directory)
 
 The files are data, committed; this script says where every number comes from, and
-tests/test_mission_files.py checks that it reproduces them byte for byte. Positions
+tests/sitl/autopilot/mission/test_files.py checks that it reproduces them byte for byte. Positions
 are placed in a local north/east frame around each home (``LocalFrame``: flat earth,
 WGS-84 radii) and rounded to 1e-7 deg (about 1 cm). Altitudes are above the home [m];
 the simulator's ground is a flat field at the home's elevation.
@@ -21,7 +21,7 @@ DEG_DIGITS = 7  # 1e-7 deg: about 1.1 cm of latitude
 
 # --- book-scenario: the book's autonomous-control scenario (issue 5's acceptance circuit)
 # Air start 1000 m above Albuquerque (the Sunport's field elevation, KABQ 5355 ft = 1632 m,
-# at the city centre 35.0844 N, 106.6504 W), the home of tests/test_autopilot_circuit.py.
+# at the city centre 35.0844 N, 106.6504 W), the home of tests/missions/test_autopilot_circuit.py.
 BOOK_HOME = (35.0844, -106.6504, 1632.0)
 BOOK_ALT_M = 1000.0
 BOOK_LEG_M = 4000.0  # a regular pentagon of 4 km sides: 20 km round

@@ -1,7 +1,7 @@
 """Regenerate the golden recording: ``python tests/golden/make_golden.py``.
 
 The golden tlog is a fixture: a recorded flight that ``sitl replay --check``
-replays in CI (tests/test_replay.py), so that any change in the physics (the
+replays in CI (tests/bridge/recording/test_replay.py), so that any change in the physics (the
 model, a profile's numbers, the integrator, wind or turbulence) shows up as a
 failed replay with its deviation. Regenerate it only when the physics is meant
 to change, and say so in the commit.

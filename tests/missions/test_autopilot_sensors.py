@@ -1,6 +1,6 @@
 """The built-in autopilot flies on its SENSOR-based estimator: the loop closed in-process.
 
-tests/test_autopilot_circuit.py's 20 km pentagon (five 4 km legs, 1000 m above the
+tests/missions/test_autopilot_circuit.py's 20 km pentagon (five 4 km legs, 1000 m above the
 Albuquerque field, closed, then RTL and a loiter over home), flown by
 sitl.autopilot.flight.loop.fly_mission: every reading of the seeded sensor suite goes to
 the Estimator and the Autopilot flies its estimate at 250 Hz. Measured (seed 1):

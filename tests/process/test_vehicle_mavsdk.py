@@ -3,7 +3,7 @@
 Two real processes on loopback: ``sitl fly --autopilot builtin`` (the c172 at rest
 on the runway at Double Eagle II, KAEG, heading 40, disarmed in MANUAL, as ArduPlane
 boots) sending to an ephemeral port as it sends to 14540, and
-tests/clients/mavsdk_mission.py listening there. The client connects, waits for the
+tests/support/clients/mavsdk_mission.py listening there. The client connects, waits for the
 vehicle's health (global position, home, armable), a position and the home, uploads
 a take-off item (MAVSDK's vehicle action TAKEOFF) and four waypoints 600 m apart
 along the runway heading, downloads them back, arms, starts the mission (MAVSDK

@@ -1,6 +1,6 @@
 """Our c172 against JSBSim's c172p at the same weight (2450 lb), side by side.
 
-Both figures are computed in this run: JSBSim's by tests/jsbsim_reference.py, ours by
+Both figures are computed in this run: JSBSim's by tests/support/jsbsim_reference.py, ours by
 sitl.sim.performance with the same definitions. Each must agree within 10%.
 """
 

@@ -1,4 +1,4 @@
-"""Sanity windows for the JSBSim c172p reference figures (tests/jsbsim_reference.py).
+"""Sanity windows for the JSBSim c172p reference figures (tests/support/jsbsim_reference.py).
 
 These pin the reference itself, so that a JSBSim upgrade (or a change to the c172p files it
 ships) that moves the figures shows up here before it silently moves the comparison with our

@@ -1,7 +1,7 @@
 """The PX4 simulator link: units, rates, lockstep, channel map, robustness.
 
 ``sitl fly --autopilot px4`` runs as a real subprocess on an ephemeral port, flown
-by tests/px4_peer.py, which speaks PX4's side with pymavlink.
+by tests/support/px4_peer.py, which speaks PX4's side with pymavlink.
 """
 
 import itertools

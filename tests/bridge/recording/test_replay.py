@@ -230,7 +230,8 @@ def test_a_recording_without_truth_cannot_be_replayed(tmp_path):
 
 
 def _px4_outputs(k: int) -> list[float]:
-    """PX4 airframe 1030's outputs (tests/test_px4_link.py): a slow roll doublet, 70% thrust."""
+    """PX4 airframe 1030's outputs (tests/bridge/px4/test_link.py): a slow roll doublet,
+    70% thrust."""
     roll = 0.2 * math.sin(k / 150.0)
     out = [0.0] * 16
     out[2], out[4], out[5], out[6], out[7] = 0.05, 0.7, -roll, roll, 0.02

@@ -1,6 +1,6 @@
 """The tlog format and the recorder: records, frames, texts, and pymavlink's own tools.
 
-A recorded 10 s flight (tests/recorded_flight.py) at 250 Hz with 50 Hz truth and
+A recorded 10 s flight (tests/support/recorded_flight.py) at 250 Hz with 50 Hz truth and
 1 Hz synthetic vehicle frames: 2500 HIL_ACTUATOR_CONTROLS, 501 truth samples.
 """
 

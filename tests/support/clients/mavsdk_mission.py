@@ -1,6 +1,6 @@
 """A MAVSDK (pip ``mavsdk`` 4.x, ``mavsdk.asyncio``) client flying a mission, as a script.
 
-    python tests/clients/mavsdk_mission.py --port P --waypoints '[[lat, lon, alt], ...]'
+    python tests/support/clients/mavsdk_mission.py --port P --waypoints '[[lat, lon, alt], ...]'
         [--takeoff '[lat, lon, alt]'] [--param NAME --param-value V --param-bad V]
         [--timeout S] [--mission-timeout S] [--connect-timeout S]
 

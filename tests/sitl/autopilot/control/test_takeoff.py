@@ -3,7 +3,7 @@
 Short flights from rest on KAEG's runway (ground.resting_state, heading 40 deg, the
 engine idling), flown on the sensors by FlightLoop; and the steering, glide-path and
 parameter checks as plain functions. (The full take-off, circuit and landing is
-tests/test_autopilot_runway.py.)
+tests/missions/test_autopilot_runway.py.)
 """
 
 import math

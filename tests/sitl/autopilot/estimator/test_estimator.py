@@ -44,7 +44,8 @@ SAMPLE_EVERY = 25  # compare at 10 Hz
 
 
 class TurnPilot:
-    """tests/test_world.py's test pilot on truth, with a bank schedule [(t_s, bank_rad)]."""
+    """tests/sitl/sim/test_world.py's test pilot on truth, with a bank schedule
+    [(t_s, bank_rad)]."""
 
     def __init__(self, schedule, trimmed: Controls) -> None:
         self.schedule, self.trimmed = schedule, trimmed

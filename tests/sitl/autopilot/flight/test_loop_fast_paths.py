@@ -7,8 +7,9 @@ call) and the estimator's fused handler kernels (_airspeeds, _correct_baro,
 _correct_gps, _gps_gravity, _air_data_step, _air_velocity), each against the
 calls it stands for, on seeded random inputs that reach the limits and saturations.
 Equality is to the bit (float.hex), not within a tolerance. The flights themselves
-(same seed, same log to the bit) are checked by tests/test_flight_rates.py and the
-golden tlog (tests/test_replay.py).
+(same seed, same log to the bit) are checked by
+tests/sitl/autopilot/flight/test_flight_rates.py and the golden tlog
+(tests/bridge/recording/test_replay.py).
 """
 
 import math
