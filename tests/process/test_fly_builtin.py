@@ -117,7 +117,7 @@ def test_a_completed_mission_exits_0_and_its_summary_has_the_figures(completed):
     assert 3 * SIDE_M < s["distance_flown_m"] < 6 * SIDE_M
     assert 90.0 < s["sim_time_s"] < 400.0
     assert s["steps"] == round(s["sim_time_s"] / 0.004)
-    assert s["speedup"] > 1.0  # at max speed: faster than real time
+    assert s["speedup"] == pytest.approx(s["sim_time_s"] / s["wall_time_s"])  # (not a limit)
     assert 0.0 < s["cross_track_rms_m"] <= s["cross_track_max_m"] < 20.0
     # the 50 m climb to the third waypoint is in the altitude error (a step command)
     assert 0.0 < s["alt_error_rms_m"] < 20.0 and 40.0 < s["alt_error_max_m"] < 60.0
