@@ -6,10 +6,10 @@ import math
 STANDARD_GRAVITY_MPS2 = 9.80665
 
 # Gravity the book uses [m/s^2]: Motes, Physics of Flight; C_L0 = 0.5674 balances
-# 1111 kg at 44 m/s with this value and rho = 1.225 kg/m^3 (MODEL.md).
+# 1111 kg at 44 m/s with this value and rho = 1.225 kg/m^3 (docs/MODEL.md).
 BOOK_GRAVITY_MPS2 = 9.81
 
-# Earth radius of the book's spherical navigator [m] (MODEL.md, "R_E").
+# Earth radius of the book's spherical navigator [m] (docs/MODEL.md, "R_E").
 BOOK_EARTH_RADIUS_M = 6_360_000.0
 
 # WGS-84 defining parameters: NIMA TR8350.2 (3rd ed., 2000), table 3.1.

@@ -1,4 +1,4 @@
-"""MAVLink 2 message signing for the vehicle's links (PROTOCOL.md section 3).
+"""MAVLink 2 message signing for the vehicle's links (docs/PROTOCOL.md section 3).
 
 Once a key is set every outgoing frame is signed and every incoming frame must carry
 a valid signature, with a timestamp newer than the last one of its stream (link id,

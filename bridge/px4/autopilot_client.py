@@ -1,7 +1,7 @@
 """The built-in autopilot as PX4: PX4's side of the simulator link, flown by our autopilot.
 
 ``sitl autopilot --connect tcp:HOST:PORT`` connects to ``sitl fly --autopilot px4``
-(or any simulator that serves PX4's link, PROTOCOL.md section 1) exactly as PX4's
+(or any simulator that serves PX4's link, docs/PROTOCOL.md section 1) exactly as PX4's
 simulator_mavlink does: a TCP client that retries until the simulator listens, one
 HEARTBEAT (MAV_TYPE_FIXED_WING, MAV_AUTOPILOT_PX4: the simulator sees the peer it was
 written for), a SET_MESSAGE_INTERVAL for HIL_STATE_QUATERNION (PX4 asks for it too,
@@ -24,7 +24,7 @@ step comes later.
 
 Until the estimator has a fix and ``settle_s`` of simulated time have passed the
 autopilot holds its start controls (FlightLoop's rule). The simulator, for its part,
-free-runs on ITS start controls until the first answer arrives (PROTOCOL.md), so
+free-runs on ITS start controls until the first answer arrives (docs/PROTOCOL.md), so
 that stretch lasts as long as the first answer takes in wall time; holding the same
 controls (``air_start_controls``: the simulator's air-start trim) makes the flight
 independent of it. ``warm_up`` takes the first step's one-off costs before

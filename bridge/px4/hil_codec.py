@@ -6,7 +6,7 @@ lockstep loop sends and receives one of each every 4 ms of simulated time. Here 
 frame is one precompiled ``struct.Struct`` pack of the payload, pymavlink's own
 framing (MAVLink 2: trailing zero bytes of the payload stripped, header, CRC-16/
 MCRF4XX over header and payload plus the message's CRC_EXTRA) and nothing else:
-byte for byte pymavlink's output (tests/test_hil_codec.py). The layouts (message
+byte for byte pymavlink's output (tests/bridge/px4/test_hil_codec.py). The layouts (message
 id, CRC_EXTRA, wire order of the fields, array lengths) are read from the
 dialect's classes (bridge.mavlink.dialect), never copied. Signed links are not handled here: the
 caller uses pymavlink for them.

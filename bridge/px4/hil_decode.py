@@ -126,7 +126,7 @@ def _fix_type(value: int) -> GpsFixType:
 def gps_reading(message: Any) -> GpsReading:
     """One HIL_GPS as a GpsReading (SI) stamped with its time_usec.
 
-    eph/epv come in cm (PX4's reading, PROTOCOL.md section 1), 65535 unknown -> NaN;
+    eph/epv come in cm (PX4's reading, docs/PROTOCOL.md section 1), 65535 unknown -> NaN;
     vel unknown -> the horizontal speed of vn, ve; cog 65535 -> None. HIL_GPS has no
     speed accuracy: NaN. A fix better than 3D (DGPS, RTK) is read as a 3D fix.
     """

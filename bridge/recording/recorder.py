@@ -276,7 +276,7 @@ class TlogRecorder:
 
     def _controls(self, start_us: int, controls: Controls) -> None:
         # by hand, one struct pack (pymavlink's message objects cost 6 us a frame): the
-        # bytes pymavlink would make (tests/test_tlog.py compares them)
+        # bytes pymavlink would make (tests/bridge/recording/test_tlog.py compares them)
         payload = (
             _HAC_PAYLOAD.pack(
                 start_us,

@@ -229,7 +229,7 @@ def check_replay(
 # -- streaming to a ground station -------------------------------------------------------
 
 GCS_SCHEMES = ("udpout", "udp", "udpin", "udpbcast", "tcp", "tcpin")
-HEARTBEAT_INTERVAL_US = US_PER_S  # 1 Hz (PROTOCOL.md section 2)
+HEARTBEAT_INTERVAL_US = US_PER_S  # 1 Hz (docs/PROTOCOL.md section 2)
 
 
 def parse_gcs_url(url: str) -> str:

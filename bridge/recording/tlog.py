@@ -7,7 +7,7 @@ A tlog is a plain sequence of records, nothing before or between them::
              sysid, compid, msgid[3], payload[len], crc[2], signature[13] if signed;
              MAVLink 1: 0xFE, len, seq, sysid, compid, msgid, payload[len], crc[2])
 
-(PROTOCOL.md section 4; pymavlink's ``mavutil.mavlogfile`` reads exactly this.)
+(docs/PROTOCOL.md section 4; pymavlink's ``mavutil.mavlogfile`` reads exactly this.)
 ``TlogWriter`` appends records; ``read_records`` gives them back as raw bytes (to
 resend them unchanged) and ``read_messages`` as pymavlink messages through
 ``mavutil.mavlink_connection``, the reader mavlogdump.py and MAVExplorer use.

@@ -67,7 +67,7 @@ HOME_LON_DEG = -106.7953
 HOME_ELEVATION_M = 1779.0
 HOME_HEADING_DEG = 40.0
 AIR_START_HEIGHT_M = 300.0  # without a mission, --air-start: above the field [m]
-# Ground stations and SDKs, as PX4 sends to them (PROTOCOL.md section 2).
+# Ground stations and SDKs, as PX4 sends to them (docs/PROTOCOL.md section 2).
 DEFAULT_GCS = ("udpout:127.0.0.1:14550",)
 DEFAULT_SDK = ("udpout:127.0.0.1:14540",)
 NO_LINK = "none"  # --gcs none / --sdk none: not that default

@@ -1,6 +1,6 @@
 """Who the vehicle says it is, and every encoding of a flight mode on the wire.
 
-Identities (HEARTBEAT.autopilot; PROTOCOL.md section 2):
+Identities (HEARTBEAT.autopilot; docs/PROTOCOL.md section 2):
 
 | identity    | autopilot            | custom_mode            | who works                    |
 |-------------|----------------------|------------------------|------------------------------|
@@ -99,7 +99,7 @@ IDENTITIES = {
         home_at_seq0=False,
         px4_modes=False,
     ),
-    # PX4 v1.17.0, the version PROTOCOL.md was checked against
+    # PX4 v1.17.0, the version docs/PROTOCOL.md was checked against
     "px4": Identity(
         "px4",
         mavlink.MAV_AUTOPILOT_PX4,

@@ -6,7 +6,7 @@ the book's signs; throttle in [0, 1]), so a gain such as ``roll_kp`` is "aileron
 radian of roll error". The names follow ArduPlane's parameters where one exists
 (RLL2SRV_*, PTCH2SRV_*, YAW2SRV_*, TECS_*, NAVL1_*, WP_RADIUS, WP_LOITER_RAD,
 LIM_ROLL_CD, LIM_PITCH_*, THR_MIN/MAX, ALT_HOLD_RTL, SCHED_LOOP_RATE); the values are
-ours, tuned in the simulator on the profile named (tests/test_autopilot_circuit.py
+ours, tuned in the simulator on the profile named (tests/missions/test_autopilot_circuit.py
 flies them).
 """
 
@@ -194,7 +194,7 @@ class AutopilotParams:
 
 # c172: the JSBSim-matched Cessna 172 (sitl/profile/data/c172.toml) at 50 m/s TAS. Trim
 # values from sitl.sim.trim at 50 m/s, 2600 m MSL, ISA (elevator 0.0095, throttle 0.77).
-# The load factor feed-forward is the TurnPilot's of tests/test_world.py (0.45).
+# The load factor feed-forward is the TurnPilot's of tests/sitl/sim/test_world.py (0.45).
 C172_PARAMS = AutopilotParams(
     profile="c172",
     roll_kp=2.0,

@@ -12,7 +12,7 @@ from sitl import frozen
 from sitl.model.truth import Truth
 from sitl.sensors.noise import FaultEffects, NoiseSpec, Seed, Sensor
 
-# Sample rate [Hz]: as the barometer (50 Hz); the brief's rate for the airspeed sensor.
+# Sample rate [Hz]: as the barometer (50 Hz; docs/MODEL.md section 18).
 AIRSPEED_RATE_HZ = 50.0
 
 # gazebo_airspeed_plugin.cpp: diff_pressure_stddev_ = 0.01 hPa, i.e. 1 Pa.

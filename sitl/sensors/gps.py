@@ -26,7 +26,8 @@ from sitl.sensors.noise import (
     random_walk_for_steady_state,
 )
 
-# Rate [Hz]: the brief's 10 Hz (PX4 takes HIL_GPS at 5-20 Hz, PROTOCOL.md section 1).
+# Rate [Hz]: 10 Hz (docs/MODEL.md section 18; PX4 takes HIL_GPS at 5-20 Hz,
+# docs/PROTOCOL.md section 1).
 GPS_RATE_HZ = 10.0
 
 # Latency [s]: PX4-SITL_gazebo-classic gazebo_gps_plugin.cpp, kGpsDelay = 0.12 s.

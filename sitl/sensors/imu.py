@@ -22,7 +22,7 @@ from sitl.model.truth import Truth
 from sitl.sensors.noise import FaultEffects, NoiseSpec, Seed, Sensor, white_sigma_from_density
 
 # PX4's IMU integration rate: parameter IMU_INTEG_RATE, default 250 Hz, and the rate of
-# HIL_SENSOR that PX4 SITL expects (PROTOCOL.md section 1).
+# HIL_SENSOR that PX4 SITL expects (docs/PROTOCOL.md section 1).
 IMU_RATE_HZ = 250.0
 
 # Gazebo-classic gazebo_imu_plugin.h, kDefaultAdis* (ADIS16448 x 2):

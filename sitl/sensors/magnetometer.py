@@ -30,7 +30,8 @@ MAG_NOISE_DENSITY_GAUSS_PER_SQRT_HZ = 0.4e-3
 MAG_BIAS_RANDOM_WALK_GAUSS_PER_S_PER_SQRT_HZ = 6.4e-6
 MAG_BIAS_CORRELATION_TIME_S = 600.0
 
-# Default sample date: the brief's 2026-06-01, inside WMM2025's validity (2025-2030).
+# Default sample date: 2026-06-01 (docs/MODEL.md section 17), inside WMM2025's
+# validity (2025-2030).
 MAG_DEFAULT_DATE = date(2026, 6, 1)
 
 # Distance [m] the aircraft may move before the NED field is evaluated again: the main

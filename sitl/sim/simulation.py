@@ -57,8 +57,8 @@ from sitl.model.truth import (
 )
 from sitl.profile.aircraft import AircraftProfile, ModelOptions
 
-BOOK_DT_S = 0.1  # the book's loop period (MODEL.md)
-SITL_DT_S = 0.004  # 250 Hz, the IMU rate PX4 expects (PROTOCOL.md, IMU_INTEG_RATE)
+BOOK_DT_S = 0.1  # the book's loop period (docs/MODEL.md)
+SITL_DT_S = 0.004  # 250 Hz, the IMU rate PX4 expects (docs/PROTOCOL.md, IMU_INTEG_RATE)
 # Longest step at which the landing gear is stable under RK4: its friction mode is
 # about -290 1/s (sitl.model.gear, FRICTION_SPEED_SCALE_MPS) and RK4 is stable to
 # |lambda dt| < 2.79, so 9.6 ms; 10 ms with the rounding the number deserves.

@@ -1,4 +1,4 @@
-"""MAVLink 2 signing on the vehicle's links (bridge/mavlink/signing.py, PROTOCOL.md 3).
+"""MAVLink 2 signing on the vehicle's links (bridge/mavlink/signing.py, docs/PROTOCOL.md 3).
 
 A real pymavlink ground station with the key talks to a signed vehicle over
 loopback UDP and gets signed answers; one without the key, one with another key and

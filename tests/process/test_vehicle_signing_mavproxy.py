@@ -1,4 +1,4 @@
-"""MAVProxy signs with the passphrase our vehicle was started with (PROTOCOL.md 3).
+"""MAVProxy signs with the passphrase our vehicle was started with (docs/PROTOCOL.md 3).
 
 Two real processes on loopback: ``sitl fly --signing-key FILE`` in the air and
 ``mavproxy.py`` listening for it. Before MAVProxy has the key it hears the vehicle

@@ -1,4 +1,4 @@
-"""The eight behaviours the book reports (MODEL.md), shown by book-c172 with the book's
+"""The eight behaviours the book reports (docs/MODEL.md), shown by book-c172 with the book's
 settings: forward Euler at dt = 0.1 s, constant sea-level air, the book's sphere."""
 
 import dataclasses

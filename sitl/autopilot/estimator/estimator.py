@@ -21,7 +21,7 @@ airspeed along the air velocity's direction in the body, learnt while the GPS wa
 there) plus the wind learnt likewise (``air_data``; a position reset when the fix
 returns far from the dead-reckoned position); ``gps_ok`` is False until a fix returns.
 Everything is deterministic: no clocks, no random draws; run as plain Python
-(``NUMBA_DISABLE_JIT=1``) the kernels give the same bits (tests/test_fast_paths.py).
+(``NUMBA_DISABLE_JIT=1``) the kernels give the same bits (tests/sitl/sim/test_fast_paths.py).
 """
 
 import math

@@ -33,7 +33,7 @@ from sitl.autopilot.flight.log import (
     C_XTRACK_TRUE,
 )
 
-# Capture of a straight leg (as tests/test_autopilot_circuit.py): within this
+# Capture of a straight leg (as tests/missions/test_autopilot_circuit.py): within this
 # cross-track [m] and under this L1 angle [rad], i.e. on the track and along it.
 CAPTURE_CROSS_TRACK_M = 5.0
 

@@ -1,6 +1,6 @@
 """Mission files: QGroundControl ``.plan`` (JSON) and ``QGC WPL 110`` waypoint files.
 
-Reads and writes the two formats ground stations already use (PROTOCOL.md section 4),
+Reads and writes the two formats ground stations already use (docs/PROTOCOL.md section 4),
 as ``MissionFile``: the home (lat, lon [deg], alt MSL [m]) and ``MissionItem``s in SI
 with altitudes above the home [m], as the mission executor wants them. Pure: files
 in, values out, no sockets.

@@ -48,7 +48,7 @@ EMPTY_GEOFENCE: Mapping[str, Any] = {
 EMPTY_RALLY_POINTS: Mapping[str, Any] = {"points": [], "version": PLAN_RALLY_VERSION}
 
 
-# MAV_AUTOPILOT_ARDUPILOTMEGA: the identity of our vehicle (PROTOCOL.md section 2);
+# MAV_AUTOPILOT_ARDUPILOTMEGA: the identity of our vehicle (docs/PROTOCOL.md section 2);
 # MAV_TYPE_FIXED_WING.
 FIRMWARE_TYPE_ARDUPILOT = 3
 

@@ -1,6 +1,6 @@
 """The navigator: the book's spherical Earth and the WGS-84 ellipsoid, and gravity.
 
-Book: R_E = 6360 km (MODEL.md), so one degree of latitude is 2 pi (R_E + h) / 360 of
+Book: R_E = 6360 km (docs/MODEL.md), so one degree of latitude is 2 pi (R_E + h) / 360 of
 northward travel, about 111 km (the book's behaviour 8). WGS-84 values are from NIMA
 TR8350.2 (3rd ed.): a = 6378137 m, e^2 = 6.69437999014e-3; meridian radius a (1 - e^2)
 at the equator and a / sqrt(1 - e^2) at the poles; normal gravity 9.7803253359 m/s^2
