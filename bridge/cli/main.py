@@ -128,7 +128,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sim.add_argument("--sensors", metavar="FILE", help="write every sensor reading (CSV)")
     sim.add_argument(
-        "--sensor-config", metavar="FILE", help="sensor rates and errors (TOML or JSON)"
+        "--sensor-config",
+        metavar="FILE",
+        help="sensor rates and errors (TOML or JSON); needs --sensors",
     )
     sim.add_argument(
         "--fail",

@@ -20,7 +20,6 @@ A configuration is a frozen dataclass, or a TOML/JSON file of the same shape::
     enabled = false            # no such sensor
 """
 
-import json
 import math
 import tomllib
 from collections.abc import Mapping
@@ -29,6 +28,9 @@ from datetime import date
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
+from sitl import json_input
 from sitl.model.truth import Truth
 from sitl.sensors.airspeed import AirspeedConfig, AirspeedReading, AirspeedSensor
 from sitl.sensors.barometer import Barometer, BarometerConfig, BaroReading
@@ -80,8 +82,13 @@ class SensorSuiteConfig:
     gps: GpsConfig | None = field(default_factory=GpsConfig)
 
     def __post_init__(self) -> None:
-        """Refuse a negative noise scale."""
-        if not self.noise_scale >= 0.0:
+        """Refuse a seed that is not an integer >= 0 and a negative noise scale."""
+        seed = self.seed
+        if not isinstance(seed, np.random.SeedSequence) and not (
+            isinstance(seed, int | np.integer) and not isinstance(seed, bool) and seed >= 0
+        ):
+            raise ValueError(f"seed must be an integer >= 0, got {json_input.shown(seed)}")
+        if not (_is_number(self.noise_scale) and self.noise_scale >= 0.0):
             raise ValueError(f"noise_scale must be >= 0, got {self.noise_scale!r}")
 
     @classmethod
@@ -121,11 +128,47 @@ def _section(config_type: type, value: Any, where: str) -> Any:
     if unknown:
         raise ValueError(f"[{where}] unknown keys: {sorted(unknown)}")
     for key, item in settings.items():
-        if isinstance(item, list):
-            settings[key] = tuple(item)
-        elif isinstance(defaults[key], date) and isinstance(item, str):
-            settings[key] = date.fromisoformat(item)
+        settings[key] = _setting(defaults[key], item, f"{where}.{key}")
     return config_type(**settings)
+
+
+def _is_number(value: Any) -> bool:
+    """A real number that is not a bool and not NaN (inf is allowed: tau = inf, a walk)."""
+    return isinstance(value, int | float) and not isinstance(value, bool) and value == value
+
+
+def _setting(default: Any, value: Any, where: str) -> Any:
+    """``value`` as the kind of ``default`` (float, int, bool, date, tuple of floats).
+
+    ValueError naming ``where`` when it is of another kind, so that no sensor is built
+    from a string or a list where it reads a number.
+    """
+    if isinstance(default, bool):
+        ok = isinstance(value, bool)
+    elif isinstance(default, int):
+        ok = isinstance(value, int) and not isinstance(value, bool)
+    elif isinstance(default, float):
+        ok = _is_number(value)
+        value = float(value) if ok else value
+    elif isinstance(default, date):
+        if isinstance(value, str):
+            try:
+                return date.fromisoformat(value)
+            except ValueError:
+                raise ValueError(
+                    f"[{where}] expected an ISO date (YYYY-MM-DD), got {value!r}"
+                ) from None
+        ok = isinstance(value, date)
+    elif isinstance(default, tuple):
+        ok = isinstance(value, list | tuple) and len(value) == len(default)
+        ok = ok and all(_is_number(v) for v in value)
+        value = tuple(float(v) for v in value) if ok else value
+    else:
+        ok = True
+    if not ok:
+        kind = f"{len(default)} numbers" if isinstance(default, tuple) else type(default).__name__
+        raise ValueError(f"[{where}] expected {kind}, got {json_input.shown(value)}")
+    return value
 
 
 def load_sensor_config(path: str | Path) -> SensorSuiteConfig:
@@ -135,9 +178,11 @@ def load_sensor_config(path: str | Path) -> SensorSuiteConfig:
         raise ValueError(f"{path}: a sensor configuration is a .toml or .json file")
     try:
         text = path.read_text(encoding="utf-8")
-        data = tomllib.loads(text) if path.suffix == ".toml" else json.loads(text)
+        data = tomllib.loads(text) if path.suffix == ".toml" else json_input.loads(text)
+        if not isinstance(data, Mapping):
+            raise ValueError("a sensor configuration is a table (a JSON object)")
         return SensorSuiteConfig.from_mapping(data)
-    except (OSError, ValueError, TypeError) as error:  # TOML and JSON errors are ValueErrors
+    except (OSError, ValueError, TypeError, RecursionError) as error:  # (tomllib recurses)
         raise ValueError(f"{path}: {error}") from error
 
 

@@ -154,6 +154,12 @@ class SimulateRequest:
             raise ValueError("--altitude and --heading must be finite numbers")
         if args.seed < 0:
             raise ValueError(f"--seed must be >= 0, got {args.seed}")
+        if args.sensor_config and not args.sensors:
+            # (an error, not an implied --sensors: that takes the CSV file to write)
+            raise ValueError(
+                "--sensor-config needs --sensors FILE: the sensors are simulated only to "
+                "write their readings there"
+            )
         field_elevation = args.field_elevation
         if args.runway and field_elevation is None:
             field_elevation = args.altitude  # on the runway: the altitude is the field's

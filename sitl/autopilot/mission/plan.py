@@ -12,6 +12,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+from sitl import json_input
 from sitl.autopilot.mission.executor import Command, MissionItem
 from sitl.autopilot.mission.mission_file import (
     EMPTY_GEOFENCE,
@@ -68,7 +69,7 @@ class _Plan:
         }[kind]
         if not ok:
             raise self.fail(where, f"expected {'an' if kind[0] in 'aeio' else 'a'} {kind}, "
-                            f"found {json.dumps(value)[:40]}")  # fmt: skip
+                            f"found {json_input.shown(value)}")  # fmt: skip
         if kind == "number" and not math.isfinite(value):
             raise self.fail(where, f"{value} is not finite")
         return int(value) if kind == "int" else value
@@ -87,7 +88,7 @@ def parse_plan(text: str, source: str | os.PathLike[str] | None = None) -> Missi
     """A MissionFile from the text of a QGC .plan file (JSON, fileType "Plan", version 1)."""
     plan = _Plan(source)
     try:
-        root = json.loads(text, parse_constant=_reject_constant)
+        root = json_input.loads(text, parse_constant=_reject_constant)
     except json.JSONDecodeError as error:
         raise MissionFileError(
             source, f"line {error.lineno} column {error.colno}", f"bad JSON: {error.msg}"
