@@ -21,6 +21,12 @@ from dataclasses import dataclass, fields, replace
 from typing import Any
 
 from sitl.autopilot.params import AutopilotParams
+from sitl.environment.wind import (
+    WIND_FROM_MAX_DEG,
+    WIND_FROM_MIN_DEG,
+    WIND_SPEED_MAX_MPS,
+    WIND_SPEED_MIN_MPS,
+)
 from sitl.sim.faults import ScheduledFault
 
 CDEG_PER_RAD = 100.0 * 180.0 / math.pi  # centidegrees per radian (ArduPlane *_CD)
@@ -144,8 +150,8 @@ SIM_MAG_FAIL = "SIM_MAG_FAIL"
 SIM_SPECS: tuple[ParamSpec, ...] = (
     _p(SIM_GPS_DISABLE, None, 1.0, 0.0, 1.0, "", "1: the GPS loses its fix", True),
     _p(SIM_ENGINE_FAIL, None, 1.0, 0.0, 1.0, "", "1: the engine stops", True),
-    _p(SIM_WIND_SPD, None, 1.0, 0.0, 60.0, "m/s", "steady wind speed"),
-    _p(SIM_WIND_DIR, None, 1.0, -360.0, 360.0, "deg", "wind from (true)"),
+    _p(SIM_WIND_SPD, None, 1.0, WIND_SPEED_MIN_MPS, WIND_SPEED_MAX_MPS, "m/s", "steady wind"),
+    _p(SIM_WIND_DIR, None, 1.0, WIND_FROM_MIN_DEG, WIND_FROM_MAX_DEG, "deg", "wind from (true)"),
     _p(SIM_ARSPD_FAIL, None, 1.0, 0.0, 1.0, "", "1: the airspeed sensor sticks", True),
     _p(SIM_BARO_DISABLE, None, 1.0, 0.0, 1.0, "", "1: the barometer sticks", True),
     _p(SIM_MAG_FAIL, None, 1.0, 0.0, 1.0, "", "1: the magnetometer sticks", True),

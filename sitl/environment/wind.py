@@ -17,6 +17,40 @@ from sitl.environment.turbulence import TURBULENCE_INTENSITIES, DrydenTurbulence
 FULL_CIRCLE_DEG = 360.0
 WIND_TEXT_SEPARATOR = "@"  # "SPEED@FROM_DEG"
 
+# The ranges of a steady wind, one per quantity, applied on every path that sets one
+# (``sitl fly --wind``, ``--fail wind=...@T``, the MQTT "wind" command, the SIM_WIND_SPD
+# and SIM_WIND_DIR parameters, a recording's settings) by ``check_wind``:
+# - speed 0..60 m/s (117 kt; hurricane force, Beaufort 12, starts at 32.7 m/s): the
+#   range of the MAVLink parameter SIM_WIND_SPD (sitl/autopilot/param_table.py);
+# - the bearing it blows from, -360..360 deg true: once round either way, the range of
+#   SIM_WIND_DIR;
+# - the updraft (positive up) within +-60 m/s, the speed's bound.
+WIND_SPEED_MIN_MPS = 0.0
+WIND_SPEED_MAX_MPS = 60.0
+WIND_FROM_MIN_DEG = -FULL_CIRCLE_DEG
+WIND_FROM_MAX_DEG = FULL_CIRCLE_DEG
+WIND_UP_MAX_MPS = WIND_SPEED_MAX_MPS
+
+
+def check_wind(speed_mps: float, from_deg: float, up_mps: float = 0.0) -> None:
+    """Refuse a steady wind outside the ranges above: ValueError naming the quantity.
+
+    speed_mps: horizontal speed [m/s]; from_deg: bearing it blows from [deg true];
+    up_mps: updraft [m/s, positive up]. NaN and infinity are outside every range.
+    """
+    if not WIND_SPEED_MIN_MPS <= speed_mps <= WIND_SPEED_MAX_MPS:
+        raise ValueError(
+            f"wind speed {speed_mps:g} m/s outside "
+            f"[{WIND_SPEED_MIN_MPS:g}, {WIND_SPEED_MAX_MPS:g}] m/s"
+        )
+    if not WIND_FROM_MIN_DEG <= from_deg <= WIND_FROM_MAX_DEG:
+        raise ValueError(
+            f"wind direction {from_deg:g} deg outside "
+            f"[{WIND_FROM_MIN_DEG:g}, {WIND_FROM_MAX_DEG:g}] deg"
+        )
+    if not abs(up_mps) <= WIND_UP_MAX_MPS:
+        raise ValueError(f"updraft {up_mps:g} m/s outside +-{WIND_UP_MAX_MPS:g} m/s")
+
 
 def steady_wind_ned(
     speed_mps: float, from_deg: float, up_mps: float = 0.0
@@ -41,12 +75,8 @@ class SteadyWind:
     up_mps: float = 0.0
 
     def __post_init__(self) -> None:
-        """Refuse non-finite values and a negative speed."""
-        _check_finite("speed_mps", self.speed_mps)
-        _check_finite("from_deg", self.from_deg)
-        _check_finite("up_mps", self.up_mps)
-        if self.speed_mps < 0.0:
-            raise ValueError(f"wind speed must be >= 0 m/s, got {self.speed_mps}")
+        """Refuse values outside the wind's ranges (``check_wind``), NaN and infinity."""
+        check_wind(self.speed_mps, self.from_deg, self.up_mps)
 
     def ned_mps(self) -> tuple[float, float, float]:
         """The wind as the velocity of the air in NED [m/s]."""
@@ -56,8 +86,9 @@ class SteadyWind:
 def parse_wind(text: str) -> SteadyWind:
     """A steady wind from the command-line form "SPEED@FROM_DEG" (m/s, deg true).
 
-    "10@270" is 10 m/s from the west. The speed must be >= 0 and the direction in
-    [0, 360]; anything else raises ValueError naming the expected form.
+    "10@270" is 10 m/s from the west. The speed and the direction must be within the
+    wind's ranges (``check_wind``); anything else raises ValueError naming the expected
+    form.
     """
     form = f"expected SPEED@FROM_DEG (m/s @ deg true, e.g. 10@270), got {text!r}"
     parts = text.strip().split(WIND_TEXT_SEPARATOR)
@@ -67,10 +98,14 @@ def parse_wind(text: str) -> SteadyWind:
         speed_mps, from_deg = float(parts[0]), float(parts[1])
     except ValueError:
         raise ValueError(f"bad wind: {form}") from None
-    if not (math.isfinite(speed_mps) and speed_mps >= 0.0):
-        raise ValueError(f"bad wind speed {parts[0].strip()!r}: must be >= 0 m/s; {form}")
-    if not (math.isfinite(from_deg) and 0.0 <= from_deg <= FULL_CIRCLE_DEG):
-        raise ValueError(f"bad wind direction {parts[1].strip()!r}: must be in [0, 360]; {form}")
+    try:
+        check_wind(speed_mps, WIND_FROM_MIN_DEG)
+    except ValueError as error:
+        raise ValueError(f"bad wind speed {parts[0].strip()!r}: {error}; {form}") from None
+    try:
+        check_wind(WIND_SPEED_MIN_MPS, from_deg)
+    except ValueError as error:
+        raise ValueError(f"bad wind direction {parts[1].strip()!r}: {error}; {form}") from None
     return SteadyWind(speed_mps=speed_mps, from_deg=from_deg)
 
 

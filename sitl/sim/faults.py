@@ -9,7 +9,8 @@ parameters), T in seconds of simulated time:
 | gps-restore         | -                | the GPS fix returns                             |
 | engine              | -                | the engine stops making power                   |
 | engine-restore      | -                | the engine runs again                           |
-| wind                | SPEED/FROM_DEG   | the steady wind changes (m/s, deg true from)    |
+| wind                | SPEED/FROM_DEG   | the steady wind changes (m/s, deg true from;    |
+|                     |                  | ranges: sitl.environment.wind.check_wind)       |
 | SENSOR-stuck        | -                | the sensor repeats its last reading             |
 | SENSOR-bias         | bias (SI units)  | a bias added to every axis of the reading       |
 | SENSOR-noise        | factor           | the sensor's noise multiplied by the factor     |
@@ -20,6 +21,8 @@ SENSOR is one of accel, gyro, mag, baro, airspeed, gps.
 
 import math
 from dataclasses import dataclass
+
+from sitl.environment.wind import check_wind
 
 SENSORS = ("accel", "gyro", "mag", "baro", "airspeed", "gps")
 SENSOR_FAULTS = ("stuck", "bias", "noise", "restore")
@@ -57,8 +60,13 @@ class ScheduledFault:
         if (name in NEEDS_VALUE) != bool(value):
             need = "needs a value" if name in NEEDS_VALUE else "takes no value"
             raise ValueError(f"fault {text!r}: {name} {need}")
-        if name == "wind" and (len(value) != 2 or value[0] < 0.0):
-            raise ValueError(f"fault {text!r}: wind takes SPEED/FROM_DEG with SPEED >= 0")
+        if name == "wind":
+            if len(value) != 2:
+                raise ValueError(f"fault {text!r}: wind takes SPEED/FROM_DEG")
+            try:
+                check_wind(*value)
+            except ValueError as error:
+                raise ValueError(f"fault {text!r}: {error}") from None
         if name != "wind" and len(value) > 1:
             raise ValueError(f"fault {text!r}: {name} takes one value")
         if name.endswith("-noise") and value[0] < 0.0:

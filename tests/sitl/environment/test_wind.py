@@ -47,10 +47,12 @@ def test_vertical_component_is_positive_up():
 def test_steady_wind_refuses_bad_values():
     with pytest.raises(ValueError, match="speed"):
         SteadyWind(-1.0, 0.0)
-    for bad in (math.nan, math.inf):
-        with pytest.raises(ValueError, match="finite"):
+    for bad in (math.nan, math.inf, 1e308):
+        with pytest.raises(ValueError, match="wind speed"):
+            SteadyWind(bad, 0.0)
+        with pytest.raises(ValueError, match="wind direction"):
             SteadyWind(1.0, bad)
-        with pytest.raises(ValueError, match="finite"):
+        with pytest.raises(ValueError, match="updraft"):
             SteadyWind(1.0, 0.0, bad)
 
 
@@ -75,8 +77,10 @@ def test_parse_wind_refuses_malformed_text(text):
         ("-1@90", "speed"),
         ("nan@90", "speed"),
         ("inf@90", "speed"),
+        ("60.01@90", "speed"),
+        ("1e308@0", "speed"),
         ("10@361", "direction"),
-        ("10@-5", "direction"),
+        ("10@-361", "direction"),
         ("10@nan", "direction"),
     ],
 )
