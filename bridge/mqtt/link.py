@@ -15,7 +15,8 @@ retained) -> publish ``status`` "online" (retained) -> subscribe to ``command`` 
 send and receive in a TaskGroup until the broker goes away -> wait (exponential
 backoff, ``backoff_initial_s`` doubling up to ``backoff_max_s``) -> connect again.
 Commands are parsed here (bridge/mqtt/commands.py): a bad one is answered at once on
-``command/ack``; a good one waits in ``commands()`` for the simulator's next step.
+``command/ack`` (whatever the payload: the session stays up); a good one waits in
+``commands()`` for the simulator's next step.
 ``close()`` flushes what is queued (bounded by its timeout), publishes "offline" and
 disconnects. The password is never logged: messages name ``config.redacted_url``.
 """
@@ -365,6 +366,10 @@ class MqttPublisher:
             command = mqtt_commands.parse_command(raw)
         except CommandError as error:
             self._refuse(None, error.request_id, str(error))
+            return
+        except Exception as error:  # a parser bug must not end the session: answer it
+            LOG.exception("mqtt: command parser failed")
+            self._refuse(None, None, f"command not understood ({type(error).__name__})")
             return
         if len(self._commands) >= self._command_max:
             self._refuse(command.name, command.request_id, "too many commands waiting")

@@ -146,6 +146,34 @@ def test_a_bad_command_is_answered_with_its_error(tmp_path):
     assert (stats.commands_received, stats.commands_refused) == (1, 2)
 
 
+def test_payloads_that_escaped_the_parser_are_answered_and_the_session_stays(tmp_path):
+    """Issue 13 defect 4: a 400-digit integer and 2,000 nested brackets, in a loop."""
+    with Broker(tmp_path) as broker:
+        listener = Listener(broker, ["sitl/vehicle1/command/ack"])
+        listener.wait_subscribed()
+        publisher = MqttPublisher(parse_mqtt_url(f"mqtt://127.0.0.1:{broker.port}")).start()
+        try:
+            assert publisher.wait_connected(10)
+            for _ in range(5):
+                listener.publish(
+                    "sitl/vehicle1/command",
+                    b'{"command": "wind", "speed_mps": ' + b"9" * 400 + b', "from_deg": 0}',
+                )
+                listener.publish("sitl/vehicle1/command", b"[" * 2000 + b"]" * 2000)
+            listener.publish("sitl/vehicle1/command", {"command": "rtl", "id": 5})
+            acks = wait_for(lambda: len(listener.heard()) >= 10 and listener.heard(), 10, "acks")
+            waiting = wait_for(publisher.commands, 10, "the good command")
+            stats = publisher.stats
+        finally:
+            publisher.close()
+            listener.close()
+    assert [a.payload["ok"] for a in acks[:10]] == [False] * 10
+    assert "float range" in acks[0].payload["error"]
+    assert "nested too deeply" in acks[1].payload["error"]
+    assert [(c.name, c.request_id) for c in waiting] == [("mode", 5)]  # (rtl: mode RTL)
+    assert (stats.connects, stats.commands_refused) == (1, 10)
+
+
 def test_without_a_broker_publish_never_blocks_and_drops_the_oldest_telemetry():
     port = free_port()  # nobody listens there
     publisher = MqttPublisher(
