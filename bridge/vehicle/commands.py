@@ -199,11 +199,9 @@ class VehicleCommands:
         p = loop.autopilot.params
         if not math.isfinite(speed) or speed == -1.0:
             return M.MAV_RESULT_ACCEPTED  # -1: no change
-        if not p.min_airspeed_mps <= speed <= p.max_airspeed_mps:
-            self.host.text(
-                M.MAV_SEVERITY_WARNING,
-                f"Speed {speed:g} m/s outside {p.min_airspeed_mps:g}..{p.max_airspeed_mps:g}",
-            )
+        refusal = p.airspeed_refusal(speed)
+        if refusal is not None:
+            self.host.text(M.MAV_SEVERITY_WARNING, f"Change speed refused: {refusal}")
             return M.MAV_RESULT_DENIED
         loop.autopilot.set_airspeed(speed)
         return M.MAV_RESULT_ACCEPTED

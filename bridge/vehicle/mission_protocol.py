@@ -37,6 +37,7 @@ from bridge.mavlink.dialect import mavlink
 from bridge.mavlink.endpoints import Peer
 from bridge.mavlink.units import int32
 from sitl.autopilot.mission.executor import Command, MissionItem
+from sitl.autopilot.params import AutopilotParams
 from sitl.geodesy import LocalFrame
 
 # The most items one mission may have (NO_SPACE beyond): ArduPilot's storage without
@@ -73,6 +74,7 @@ POSITION_COMMANDS = frozenset(
         Command.NAV_LAND,
     }
 )
+SPEED_NO_CHANGE = -1.0  # DO_CHANGE_SPEED param2 = -1: keep the speed (MAVLink common.xml)
 GUIDED_CURRENT = 2  # MISSION_ITEM(_INT).current = 2: a guided-mode target (ArduPilot)
 ALTITUDE_CURRENT = 3  # current = 3: change the altitude only (ArduPilot)
 
@@ -165,8 +167,34 @@ class MissionRefusedError(ValueError):
         self.result = result
 
 
-def check_item(item: WireItem, count: int) -> None:
-    """Refuse an item the autopilot cannot fly (MissionRefusedError with the matching result)."""
+def check_position(item: WireItem, where: str, latlon: bool = True) -> None:
+    """Refuse a position out of range (MissionRefusedError, INVALID_PARAM5_X, 6_Y or 7).
+
+    Latitude x [deg] and longitude y [deg] unless not ``latlon``; altitude z [m].
+    """
+    if latlon:
+        if not (math.isfinite(item.x) and -90.0 <= item.x <= 90.0):
+            raise MissionRefusedError(
+                mavlink.MAV_MISSION_INVALID_PARAM5_X, f"{where}: latitude {item.x} not in [-90, 90]"
+            )
+        if not (math.isfinite(item.y) and -180.0 <= item.y <= 180.0):
+            raise MissionRefusedError(
+                mavlink.MAV_MISSION_INVALID_PARAM6_Y,
+                f"{where}: longitude {item.y} not in [-180, 180]",
+            )
+    if not (math.isfinite(item.z) and abs(item.z) <= MAX_ALTITUDE_M):
+        raise MissionRefusedError(
+            mavlink.MAV_MISSION_INVALID_PARAM7,
+            f"{where}: altitude {item.z} not within +-{MAX_ALTITUDE_M:.0f} m",
+        )
+
+
+def check_item(item: WireItem, count: int, params: AutopilotParams | None = None) -> None:
+    """Refuse an item the autopilot cannot fly (MissionRefusedError with the matching result).
+
+    ``params``: the autopilot's, for DO_CHANGE_SPEED's airspeed range (the check of the
+    command, ``AutopilotParams.airspeed_refusal``); None: only a finite speed is checked.
+    """
     where = f"item {item.seq}"
     if item.command not in SUPPORTED_COMMANDS:
         raise MissionRefusedError(
@@ -182,31 +210,21 @@ def check_item(item: WireItem, count: int) -> None:
             mavlink.MAV_MISSION_UNSUPPORTED_FRAME,
             f"{where}: frame {item.frame} not supported for command {item.command}",
         )
-    if has_position:
-        if not (math.isfinite(item.x) and -90.0 <= item.x <= 90.0):
-            raise MissionRefusedError(
-                mavlink.MAV_MISSION_INVALID_PARAM5_X, f"{where}: latitude {item.x} not in [-90, 90]"
-            )
-        if not (math.isfinite(item.y) and -180.0 <= item.y <= 180.0):
-            raise MissionRefusedError(
-                mavlink.MAV_MISSION_INVALID_PARAM6_Y,
-                f"{where}: longitude {item.y} not in [-180, 180]",
-            )
-    if needs_global and not (math.isfinite(item.z) and abs(item.z) <= MAX_ALTITUDE_M):
-        raise MissionRefusedError(
-            mavlink.MAV_MISSION_INVALID_PARAM7,
-            f"{where}: altitude {item.z} not within +-{MAX_ALTITUDE_M:.0f} m",
-        )
+    if needs_global:
+        check_position(item, where, latlon=has_position)
     if item.command == Command.DO_JUMP and not (
         math.isfinite(item.param1) and 0 <= item.param1 < count
     ):
         raise MissionRefusedError(
             mavlink.MAV_MISSION_INVALID_PARAM1, f"{where}: DO_JUMP to {item.param1}: no such item"
         )
-    if item.command == Command.DO_CHANGE_SPEED and not math.isfinite(item.param2):
-        raise MissionRefusedError(
-            mavlink.MAV_MISSION_INVALID_PARAM2, f"{where}: speed {item.param2}"
-        )
+    if item.command == Command.DO_CHANGE_SPEED:
+        speed = item.param2
+        refusal = None if math.isfinite(speed) else f"speed {speed}"
+        if refusal is None and params is not None and speed != SPEED_NO_CHANGE:
+            refusal = params.airspeed_refusal(speed)
+        if refusal is not None:
+            raise MissionRefusedError(mavlink.MAV_MISSION_INVALID_PARAM2, f"{where}: {refusal}")
 
 
 def _finite_or(value: float, default: float = 0.0) -> float:
@@ -295,7 +313,9 @@ class MissionHost:
     new mission (a reason string if it refuses); ``home()`` is the vehicle's home;
     ``current()`` the autopilot's current item index (None: none); ``set_current(i)``
     jumps to item i (ValueError if it cannot); ``guided(lat, lon, alt_rel)`` flies to a
-    point in GUIDED; ``text(message)`` tells the ground stations (STATUSTEXT).
+    point in GUIDED; ``text(message)`` tells the ground stations (STATUSTEXT);
+    ``params()`` the autopilot's parameters (None: none yet), for the checks a command
+    makes too (DO_CHANGE_SPEED's airspeed range).
     """
 
     reply: Callable[[Peer, Any], None]
@@ -305,6 +325,7 @@ class MissionHost:
     set_current: Callable[[int], None]
     guided: Callable[[float, float, float], None]
     text: Callable[[str], None]
+    params: Callable[[], AutopilotParams | None] | None = None
 
 
 class MissionProtocol:
@@ -453,7 +474,7 @@ class MissionProtocol:
             return
         item = WireItem.of(message)
         try:
-            check_item(item, upload.count)
+            check_item(item, upload.count, self.host.params() if self.host.params else None)
         except MissionRefusedError as refused:
             del self.uploads[(peer, mission_type)]
             self._refuse(peer, refused, mission_type)
@@ -498,8 +519,13 @@ class MissionProtocol:
     def _guided(self, peer: Peer, item: WireItem) -> None:
         """A MISSION_ITEM with current 2 (go there in GUIDED) or 3 (new altitude)."""
         home = self.host.home()
-        if home is None or not (math.isfinite(item.z) and -90 <= item.x <= 90):
+        if home is None:
             self._ack(peer, mavlink.MAV_MISSION_ERROR, TYPE_MISSION)
+            return
+        try:
+            check_position(item, "guided target", latlon=item.current == GUIDED_CURRENT)
+        except MissionRefusedError as refused:
+            self._refuse(peer, refused, TYPE_MISSION)
             return
         alt = item.z - home.alt_msl_m if item.frame in ABSOLUTE_FRAMES else item.z
         if item.current == ALTITUDE_CURRENT:

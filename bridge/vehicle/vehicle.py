@@ -185,6 +185,7 @@ class MavlinkVehicle:
                 set_current=self.set_current,
                 guided=self.guided,
                 text=self._text_info,
+                params=lambda: None if self.loop is None else self.loop.autopilot.params,
             ),
             self.identity.home_at_seq0,
             (sysid, compid),

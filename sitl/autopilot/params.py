@@ -141,6 +141,19 @@ class AutopilotParams:
         if problems:
             raise ValueError(f"autopilot params {self.profile!r}: " + "; ".join(problems))
 
+    def airspeed_refusal(self, speed_mps: float) -> str | None:
+        """Why a commanded airspeed [m/s] is refused (None: it may be flown).
+
+        The one check of DO_CHANGE_SPEED, as a command and as a mission item: within
+        ``min_airspeed_mps``..``max_airspeed_mps``.
+        """
+        if not self.min_airspeed_mps <= speed_mps <= self.max_airspeed_mps:
+            return (
+                f"speed {speed_mps:g} m/s outside "
+                f"{self.min_airspeed_mps:g}..{self.max_airspeed_mps:g} m/s"
+            )
+        return None
+
     def _ground_problems(self) -> list[str]:
         """The take-off, landing and failsafe fields that cannot hold."""
         problems = []
