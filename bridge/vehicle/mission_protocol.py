@@ -25,6 +25,10 @@ Only MAV_MISSION_TYPE_MISSION is stored. FENCE and RALLY lists are empty: a down
 says 0 items, an upload is refused with MAV_MISSION_UNSUPPORTED. Any other
 mission_type gets MAV_MISSION_INVALID. Degrees E7 and MAVLink frames appear only
 here and in bridge/vehicle/vehicle.py; the autopilot gets ``MissionItem``s in SI.
+
+Why one module (620 lines): the wire form of an item, its range checks and the
+protocol's state machine are read together when a client's upload is refused; the
+checks (``check_position``, ``check_item``) could move to a module of their own.
 """
 
 import math

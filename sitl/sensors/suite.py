@@ -166,7 +166,12 @@ def _setting(default: Any, value: Any, where: str) -> Any:
     else:
         ok = True
     if not ok:
-        kind = f"{len(default)} numbers" if isinstance(default, tuple) else type(default).__name__
+        kinds = {bool: "true or false", int: "an integer", float: "a number"}
+        kind = (
+            f"{len(default)} numbers"
+            if isinstance(default, tuple)
+            else kinds.get(type(default), type(default).__name__)
+        )
         raise ValueError(f"[{where}] expected {kind}, got {json_input.shown(value)}")
     return value
 

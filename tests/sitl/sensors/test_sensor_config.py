@@ -23,8 +23,8 @@ DEEP = '{"gps": ' * 2000 + "{}" + "}" * 2000
 @pytest.mark.parametrize(
     ("text", "reason"),
     [
-        ('{"gps": {"rate_hz": "fast"}}', r"\[gps.rate_hz\] expected float"),
-        ('{"gps": {"satellites_visible": 9.5}}', "expected int"),
+        ('{"gps": {"rate_hz": "fast"}}', r"\[gps.rate_hz\] expected a number"),
+        ('{"gps": {"satellites_visible": 9.5}}', "expected an integer"),
         ('{"accelerometer": {"bias_mps2": [1, 2]}}', "expected 3 numbers"),
         ('{"magnetometer": {"date": "soon"}}', "ISO date"),
         (DEEP, "nested too deeply"),
