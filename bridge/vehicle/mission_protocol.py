@@ -26,7 +26,7 @@ says 0 items, an upload is refused with MAV_MISSION_UNSUPPORTED. Any other
 mission_type gets MAV_MISSION_INVALID. Degrees E7 and MAVLink frames appear only
 here and in bridge/vehicle/vehicle.py; the autopilot gets ``MissionItem``s in SI.
 
-Why one module (620 lines): the wire form of an item, its range checks and the
+Why one module (over 600 lines): the wire form of an item, its range checks and the
 protocol's state machine are read together when a client's upload is refused; the
 checks (``check_position``, ``check_item``) could move to a module of their own.
 """
