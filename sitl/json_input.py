@@ -44,9 +44,9 @@ def loads(text: str | bytes, parse_constant: Callable[[str], Any] | None = None)
         raise JsonInputError(f"not UTF-8 text: {error}") from None
 
 
-def shown(value: Any, limit: int = 40) -> str:
-    """The start of ``value``'s repr, for an error message (never raises)."""
+def shown(value: Any, limit: int = 40, as_json: bool = False) -> str:
+    """The start of ``value``'s repr (or JSON text), for an error message (never raises)."""
     try:
-        return repr(value)[:limit]
-    except RecursionError:
-        return f"a deeply nested {type(value).__name__}"
+        return (json.dumps(value) if as_json else repr(value))[:limit]
+    except (RecursionError, ValueError, TypeError):
+        return f"a {type(value).__name__} that cannot be shown"

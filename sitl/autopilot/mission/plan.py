@@ -69,7 +69,7 @@ class _Plan:
         }[kind]
         if not ok:
             raise self.fail(where, f"expected {'an' if kind[0] in 'aeio' else 'a'} {kind}, "
-                            f"found {json_input.shown(value)}")  # fmt: skip
+                            f"found {json_input.shown(value, as_json=True)}")  # fmt: skip
         if kind == "number" and not math.isfinite(value):
             raise self.fail(where, f"{value} is not finite")
         return int(value) if kind == "int" else value
