@@ -92,7 +92,7 @@ def port_of(endpoint: Endpoint) -> int:
 
 
 def test_a_captured_frame_replayed_from_another_port_is_refused():
-    endpoint, _ = signed_endpoint()
+    endpoint, signer = signed_endpoint()
     gcs = Station(port_of(endpoint), KEY)
     attacker = Station(port_of(endpoint), None)
     try:
@@ -101,7 +101,7 @@ def test_a_captured_frame_replayed_from_another_port_is_refused():
         assert [m.get_type() for m in received(endpoint, 0)] == ["COMMAND_LONG"]
         attacker.send(arm)  # the same bytes from another UDP port
         assert received(endpoint, 0) == []
-        assert endpoint.signature_rejected == 1
+        assert endpoint.signature_rejected == 1 and signer.replayed == 1
         assert len(endpoint.peers) == 2
     finally:
         gcs.close()
@@ -141,7 +141,7 @@ def test_a_wrongly_signed_future_frame_does_not_lock_the_stream():
         assert received(endpoint, 0) == []
         spoofer.send(spoofer.frame(heartbeat(spoofer)))
         assert received(endpoint, 1) == []
-        assert endpoint.signature_rejected == 2
+        assert endpoint.signature_rejected == 2 and signer.forged == 2
         assert signer.timestamp < timestamp_now() + FAR_FUTURE_TICKS  # not advanced either
         gcs.send(gcs.frame(arm_command(gcs)))  # the real station, timestamp of now
         assert [m.get_type() for m in received(endpoint, 2)] == ["COMMAND_LONG"]
