@@ -7,7 +7,7 @@
              [--gcs URL ...] [--sdk URL ...] [--no-mavlink] [--sysid N]
              [--identity ardupilot|generic|px4] [--air-start | --runway]
              [--lat DEG --lon DEG --heading DEG --field-elevation M] [--mqtt URL ...]
-             [--bind HOST]
+             [--bind HOST] [--max-peers N]
     PX4 only: [--instance N | --port P] [--device /dev/ttyX[:BAUD]] [--lockstep-timeout S]
 
 The runners are bridge.run.builtin (built-in autopilot) and bridge.px4.run (PX4);
@@ -18,6 +18,7 @@ import argparse
 import math
 from typing import Any
 
+from bridge.mavlink.link_policy import DEFAULT_MAX_PEERS, LOOPBACK, PEER_TIMEOUT_S
 from sitl.environment.wind import SteadyWind, parse_wind
 from sitl.sim.faults import ScheduledFault
 
@@ -39,6 +40,7 @@ BUILTIN_ONLY = (
     "no_mavlink",
     "runway",
     "mqtt",
+    "max_peers",
 )
 EXIT_STATUS_HELP = (
     "exit status (built-in autopilot): 0 mission completed (or, without a mission, "
@@ -74,6 +76,17 @@ def _sysid(text: str) -> int:
         raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
     if not 1 <= value <= MAX_SYSID:
         raise argparse.ArgumentTypeError(f"must be within 1..{MAX_SYSID}, got {value}")
+    return value
+
+
+def _max_peers(text: str) -> int:
+    """1 or more (argparse type)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
     return value
 
 
@@ -142,7 +155,20 @@ def register(commands: Any) -> None:
     fly.add_argument("--lon", type=float, help="home longitude [deg]")
     fly.add_argument("--heading", type=float, help="start heading [deg true]")
     fly.add_argument("--field-elevation", type=float, help="home elevation [m MSL]")
-    fly.add_argument("--bind", default="127.0.0.1", help="address to listen on")
+    fly.add_argument(
+        "--bind",
+        default=LOOPBACK,
+        help="local address of udpin:PORT and tcpin:PORT (and PX4's link), and the one a"
+        " udpout beyond loopback sends from; anything but loopback exposes the vehicle"
+        " (README: Security)",
+    )
+    fly.add_argument(
+        "--max-peers",
+        type=_max_peers,
+        metavar="N",
+        help=f"peers that may join each link by talking (default {DEFAULT_MAX_PEERS}); silent"
+        f" ones are forgotten after {PEER_TIMEOUT_S:g} s",
+    )
     try:
         from bridge.mqtt.service import add_mqtt_arguments
     except ModuleNotFoundError as error:

@@ -18,9 +18,23 @@ does not know are counted in ``Endpoint.unknown`` and dropped. Nothing here bloc
 sockets are non-blocking, a
 send that would block is dropped and counted (``Endpoint.send_dropped``).
 
-Peers of a listening UDP endpoint that stay silent for ``PEER_TIMEOUT_S`` of wall
-time are forgotten (they come back when they talk again); network timing is wall
-time, the simulation's is not this module's business.
+Who may join (bridge.mavlink.link_policy, issue 13's peer amplification): a peer that joins by
+talking (any peer of ``udpin`` and ``tcpin``, and one that answers a ``udpout`` from
+another address) counts against ``max_peers`` per endpoint (8 by default);
+one more is refused and counted (``Endpoint.refused``), except that with signing on
+it takes the place of the longest-silent peer that never sent a verified frame. Joined
+peers silent for ``peer_timeout_s`` of wall time (30 s by default) are forgotten
+(they come back when they talk again); the peer a URL names (``udpout``'s
+destination, ``tcp``'s connection) is kept. With signing on, frames go only to peers
+that have sent a frame whose signature verified (``Peer.verified``) and to the peer
+the URL names; the rest are sent nothing. Network timing is wall time, the
+simulation's is not this module's business.
+
+Where sockets bind: names are resolved first (``localhost`` is 127.0.0.1); a listener
+binds the address its URL names; ``udpout`` binds loopback for a loopback destination
+and otherwise ``LinkPolicy.bind`` (``sitl fly --bind``), which must then be given
+beyond loopback (``source_address``). ``exposure`` says which endpoints can be reached
+from other machines, for the runner to say on stderr.
 """
 
 import errno
@@ -31,7 +45,8 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 from bridge.mavlink.dialect import mavlink
-from bridge.mavlink.url import LinkUrlError, parse_link_url
+from bridge.mavlink.link_policy import ANY_ADDRESS, DEFAULT_POLICY, LinkPolicy, source_address
+from bridge.mavlink.url import LinkUrlError, is_loopback, parse_link_url, resolve_ipv4
 
 if TYPE_CHECKING:
     from bridge.mavlink.signing import Signer
@@ -41,7 +56,6 @@ RECV_BYTES = 65536
 # simulation steps: 1 MiB holds thousands of frames (the kernel may cap it: rmem_max).
 UDP_RECEIVE_BUFFER_BYTES = 1 << 20
 MAX_READS_PER_POLL = 256  # datagrams (or TCP reads) per endpoint per poll: bounded work
-PEER_TIMEOUT_S = 30.0  # wall seconds of silence before a udpin peer is forgotten
 TCP_RECONNECT_S = 1.0  # wall seconds between connection attempts of a tcp: endpoint
 TCP_BACKLOG = 8
 KINDS = ("udpout", "udpin", "udp", "tcpin", "tcp")
@@ -79,7 +93,8 @@ class Peer:
 
     ``address``: the UDP address (host, port) or, on TCP, the remote address of
     ``conn``. ``system_id``/``component_id``: of the last frame it sent (None until
-    it has sent one).
+    it has sent one). ``joined``: it joined by talking (False: the peer the URL
+    names). ``verified``: it has sent a frame whose signature verified.
     """
 
     endpoint: "Endpoint"
@@ -91,6 +106,8 @@ class Peer:
     last_heard_s: float = field(default_factory=time.monotonic)  # wall clock
     sent: int = 0
     received: int = 0
+    joined: bool = True
+    verified: bool = False
 
     def __str__(self) -> str:
         """``kind:host:port`` of the peer."""
@@ -119,10 +136,16 @@ class Endpoint:
         system_id: int,
         component_id: int,
         signer: "Signer | None" = None,
+        policy: LinkPolicy = DEFAULT_POLICY,
     ) -> None:
-        """Open the socket(s) of ``url`` (OSError if it cannot bind); ``signer``: signed links."""
+        """Open the socket(s) of ``url``; ``signer``: signed links; ``policy``: who may join.
+
+        ValueError naming the URL for a host that does not resolve or a ``udpout``
+        beyond loopback without ``policy.bind``; OSError if it cannot bind.
+        """
         self.url = url if isinstance(url, EndpointUrl) else EndpointUrl.parse(url)
         self.signer = signer
+        self.policy = policy
         self.system_id = system_id
         self.component_id = component_id
         self.peers: list[Peer] = []
@@ -131,32 +154,61 @@ class Endpoint:
         self.signature_rejected = 0  # unsigned (and not allowed so) or badly signed frames
         self.send_dropped = 0
         self.connections = 0
+        self.refused = 0  # datagrams and connections from peers over max_peers
         self._sock: socket.socket | None = None
         self._next_connect_s = 0.0
         kind = self.url.kind
+        try:
+            self._host = resolve_ipv4(self.url.host)
+            source = source_address(self._host, policy.bind) if kind == "udpout" else ""
+        except ValueError as error:
+            raise ValueError(f"endpoint {str(self.url)!r}: {error}") from None
         if kind in ("udpin", "udpout"):
             sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
             sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, UDP_RECEIVE_BUFFER_BYTES)
             sock.setblocking(False)
-            if kind == "udpin":
-                sock.bind((self.url.host, self.url.port))
-            else:
-                sock.bind(("0.0.0.0" if self.url.host != "127.0.0.1" else "127.0.0.1", 0))
-                self.peers.append(self._peer((self.url.host, self.url.port)))
+            try:
+                if kind == "udpin":
+                    sock.bind((self._host, self.url.port))
+                else:
+                    sock.bind((source, 0))
+            except OSError:
+                sock.close()
+                raise
+            if kind == "udpout":
+                self.peers.append(self._peer((self._host, self.url.port), joined=False))
             self._sock = sock
         elif kind == "tcpin":
             sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
             sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-            sock.bind((self.url.host, self.url.port))
+            sock.bind((self._host, self.url.port))
             sock.listen(TCP_BACKLOG)
             sock.setblocking(False)
             self._sock = sock
 
-    def _peer(self, address: tuple[str, int], conn: socket.socket | None = None) -> Peer:
+    def _peer(
+        self, address: tuple[str, int], conn: socket.socket | None = None, joined: bool = True
+    ) -> Peer:
         mav = _new_mav(self.system_id, self.component_id)
         if self.signer is not None:
             self.signer.attach(mav)
-        return Peer(self, address, mav, conn)
+        return Peer(self, address, mav, conn, joined=joined)
+
+    def streamed(self, peer: Peer) -> bool:
+        """Whether frames go to ``peer``: unsigned links, the URL's peer, or a verified one."""
+        return self.signer is None or peer.verified or not peer.joined
+
+    def _room(self) -> bool:
+        """Whether one more peer may join (making room with signing on: module docstring)."""
+        joined = [p for p in self.peers if p.joined]
+        if len(joined) < self.policy.max_peers:
+            return True
+        unverified = [p for p in joined if not p.verified]
+        if self.signer is None or not unverified:
+            self.refused += 1
+            return False
+        self._drop(min(unverified, key=lambda p: p.last_heard_s))
+        return True
 
     def _forget(self, peer: Peer) -> None:
         if self.signer is not None:
@@ -181,6 +233,7 @@ class Endpoint:
     def poll(self) -> list[tuple[Peer, Any]]:
         """Every message that arrived since the last poll, with its peer (never blocks)."""
         kind = self.url.kind
+        self._forget_silent()  # (first: their places are free for who talks now)
         if kind in ("udpin", "udpout"):
             return self._poll_udp()
         if kind == "tcpin":
@@ -203,27 +256,27 @@ class Endpoint:
             except ConnectionRefusedError:
                 continue  # an ICMP "port unreachable" from a peer that went away
             peer = self._udp_peer(address[:2])
-            self._parse(peer, data, out)
-        if self.url.kind == "udpin":
-            self._forget_silent()
+            if peer is not None:
+                self._parse(peer, data, out)
         return out
 
-    def _udp_peer(self, address: tuple[str, int]) -> Peer:
+    def _udp_peer(self, address: tuple[str, int]) -> Peer | None:
+        """The peer at ``address``, a new one if there is room (None: refused)."""
         for peer in self.peers:
             if peer.address == address:
                 return peer
+        if not self._room():
+            return None
         peer = self._peer(address)  # (on udpout: a reply from elsewhere, spoken to as well)
         self.peers.append(peer)
         self.connections += 1
         return peer
 
     def _forget_silent(self) -> None:
-        now = time.monotonic()
-        if any(now - p.last_heard_s > PEER_TIMEOUT_S for p in self.peers):
-            for peer in self.peers:
-                if now - peer.last_heard_s > PEER_TIMEOUT_S:
-                    self._forget(peer)
-            self.peers = [p for p in self.peers if now - p.last_heard_s <= PEER_TIMEOUT_S]
+        """Forget the joined peers silent for longer than the policy's timeout."""
+        oldest = time.monotonic() - self.policy.peer_timeout_s
+        for peer in [p for p in self.peers if p.joined and p.last_heard_s < oldest]:
+            self._drop(peer)
 
     def _accept(self) -> None:
         assert self._sock is not None
@@ -232,6 +285,9 @@ class Endpoint:
                 conn, address = self._sock.accept()
             except (BlockingIOError, InterruptedError):
                 return
+            if not self._room():
+                conn.close()
+                continue
             conn.setblocking(False)
             conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
             self.peers.append(self._peer(address[:2], conn))
@@ -244,12 +300,12 @@ class Endpoint:
         self._next_connect_s = time.monotonic() + TCP_RECONNECT_S
         conn = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
         conn.setblocking(False)
-        code = conn.connect_ex((self.url.host, self.url.port))
+        code = conn.connect_ex((self._host, self.url.port))
         if code not in (0, errno.EINPROGRESS):
             conn.close()
             return
         conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-        self.peers.append(self._peer((self.url.host, self.url.port), conn))
+        self.peers.append(self._peer((self._host, self.url.port), conn, joined=False))
         self.connections += 1
 
     def _poll_tcp(self, peer: Peer, out: list[tuple[Peer, Any]]) -> None:
@@ -296,6 +352,7 @@ class Endpoint:
                     self.malformed += 1
                 continue
             peer.received += 1
+            peer.verified = peer.verified or message.get_signed()
             peer.system_id = message.get_srcSystem()
             peer.component_id = message.get_srcComponent()
             out.append((peer, message))
@@ -306,11 +363,12 @@ class Endpoint:
     ) -> int:
         """Send ``message`` to ``peer`` (None: every peer); the frames go to ``sink`` too.
 
-        Returns the number of peers it was sent to.
+        Returns the number of peers it was sent to: with signing on, those that signed
+        and the URL's own (``streamed``); the others are sent nothing.
         """
         targets = self.peers if peer is None else [peer]
         sent = 0
-        for target in list(targets):
+        for target in [t for t in targets if self.streamed(t)]:
             mav = target.mav
             frame = message.pack(mav)
             mav.seq = (mav.seq + 1) % 256
@@ -353,15 +411,32 @@ class Endpoint:
             self._sock = None
 
 
+def exposure(endpoint: Endpoint) -> str | None:
+    """A line saying that ``endpoint`` can be reached beyond loopback (None: it cannot)."""
+    address = endpoint.local_address
+    if address is None or is_loopback(address[0]):
+        return None
+    where = "every interface" if address[0] == ANY_ADDRESS else address[0]
+    guard = "signed frames only" if endpoint.signer is not None else "unsigned: anyone"
+    return (
+        f"{endpoint.url} is reachable beyond loopback on {where} port {address[1]} "
+        f"({guard} may command the vehicle; at most {endpoint.policy.max_peers} peers)"
+    )
+
+
 def open_endpoints(
-    urls: list[str], system_id: int, component_id: int, signer: "Signer | None" = None
+    urls: list[str],
+    system_id: int,
+    component_id: int,
+    signer: "Signer | None" = None,
+    policy: LinkPolicy = DEFAULT_POLICY,
 ) -> list[Endpoint]:
     """Open every URL (ValueError or OSError naming the URL; none left open then)."""
     opened: list[Endpoint] = []
     try:
         for url in urls:
             try:
-                opened.append(Endpoint(url, system_id, component_id, signer))
+                opened.append(Endpoint(url, system_id, component_id, signer, policy))
             except OSError as exc:
                 raise OSError(f"endpoint {url!r}: {exc.strerror or exc}") from exc
     except BaseException:

@@ -12,8 +12,14 @@ The host is everything between the first and the last colon and may not be empty
 the port is decimal digits, 1..65535, or 0 (bind any free port) for a scheme that
 listens where the link allows it. The MQTT broker's ``mqtt[s]://user:pass@host``
 is another form (bridge.mqtt.url, parsed with urllib).
+
+A host may be a name: ``resolve_ipv4`` gives the address a socket binds or sends
+to (so that ``localhost`` is loopback, and a reply from the resolved address is
+known as the same peer), ``is_loopback`` whether it stays on this machine.
 """
 
+import ipaddress
+import socket
 from collections.abc import Collection
 from dataclasses import dataclass
 from enum import Enum
@@ -78,3 +84,22 @@ def parse_link_url(
     if port < lowest:
         raise LinkUrlError(UrlProblem.PORT, f"{scheme} needs the port to send to, got 0")
     return LinkUrl(scheme, host, port)
+
+
+def resolve_ipv4(host: str) -> str:
+    """The IPv4 address of ``host`` (a name, or an address as it is); LinkUrlError if none.
+
+    The links are IPv4 sockets (AF_INET), so a name that resolves to IPv6 only
+    (or not at all) is refused here rather than at the first send.
+    """
+    try:
+        infos = socket.getaddrinfo(host, None, socket.AF_INET, socket.SOCK_DGRAM)
+    except (socket.gaierror, UnicodeError) as error:
+        reason = error.strerror if isinstance(error, socket.gaierror) else str(error)
+        raise LinkUrlError(UrlProblem.HOST, f"host {host!r} does not resolve: {reason}") from None
+    return str(infos[0][4][0])
+
+
+def is_loopback(address: str) -> bool:
+    """Whether the IPv4 ``address`` is this machine's loopback (127.0.0.0/8)."""
+    return ipaddress.ip_address(address).is_loopback

@@ -469,10 +469,13 @@ def services_from_args(args: argparse.Namespace, loop: FlightLoop) -> list[Servi
             _say(f"sitl: recording to {args.record}")
         endpoints = [] if args.no_mavlink else link_endpoints(args.gcs, args.sdk, args.bind)
         if endpoints:
+            from bridge.mavlink.endpoints import exposure
+            from bridge.mavlink.link_policy import DEFAULT_MAX_PEERS, LinkPolicy
             from bridge.mavlink.signing import SigningConfig
             from bridge.vehicle.vehicle import MavlinkVehicle
 
             key_file = getattr(args, "signing_key", None)
+            max_peers = getattr(args, "max_peers", None) or DEFAULT_MAX_PEERS
             vehicle = MavlinkVehicle(
                 endpoints,
                 sysid=args.sysid,
@@ -480,10 +483,13 @@ def services_from_args(args: argparse.Namespace, loop: FlightLoop) -> list[Servi
                 identity=args.identity,
                 frame_sink=None if recorder is None else recorder.record_frame,
                 signing=SigningConfig.from_file(key_file) if key_file else None,
+                links=LinkPolicy(bind=args.bind, max_peers=max_peers),
             )
             services.append(vehicle)
             signed = " (signed)" if key_file else ""
             _say(f"sitl: MAVLink vehicle {args.sysid} on {', '.join(endpoints)}{signed}")
+            for line in filter(None, map(exposure, vehicle.endpoints)):
+                print(f"sitl: warning: {line}", file=sys.stderr, flush=True)
         if recorder is not None:
             services.append(recorder)
         if getattr(args, "mqtt", None):

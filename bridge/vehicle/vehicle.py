@@ -37,6 +37,7 @@ from typing import Any, ClassVar
 from bridge.mavlink.dialect import mavlink
 from bridge.mavlink.endpoints import Endpoint, Peer, open_endpoints
 from bridge.mavlink.link_parts import Counters
+from bridge.mavlink.link_policy import DEFAULT_POLICY, LinkPolicy
 from bridge.mavlink.signing import Signer, SigningConfig
 from bridge.run.cursor import EventCursor
 from bridge.vehicle import telemetry
@@ -158,10 +159,12 @@ class MavlinkVehicle:
         identity: str = "ardupilot",
         frame_sink: Callable[[bytes, bool], None] | None = None,
         signing: SigningConfig | None = None,
+        links: LinkPolicy = DEFAULT_POLICY,
     ) -> None:
         """Open the endpoints (pymavlink-style URLs); ValueError/OSError naming a bad one.
 
-        ``signing``: sign every frame and accept only signed ones (bridge.mavlink.signing).
+        ``signing``: sign every frame and accept only signed ones (bridge.mavlink.signing);
+        ``links``: who may join the endpoints and where they bind (bridge.mavlink.endpoints).
         """
         if not 1 <= sysid <= 254:
             raise ValueError(f"sysid {sysid}: must be 1..254")
@@ -172,7 +175,9 @@ class MavlinkVehicle:
         self.compid = compid
         self.frame_sink = frame_sink
         self.signer = Signer(signing) if signing is not None else None
-        self.endpoints: list[Endpoint] = open_endpoints(list(endpoints), sysid, compid, self.signer)
+        self.endpoints: list[Endpoint] = open_endpoints(
+            list(endpoints), sysid, compid, self.signer, links
+        )
         self.stats = VehicleStats()
         self.peer_states: dict[Peer, PeerState] = {}
         self.loop: FlightLoop | None = None

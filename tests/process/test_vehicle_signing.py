@@ -8,6 +8,7 @@ the same key as ours.
 """
 
 import hashlib
+import socket
 import time
 
 import pytest
@@ -15,6 +16,7 @@ from MAVProxy.modules.mavproxy_signing import SigningModule
 from pymavlink import mavutil
 from vehicle_harness import Gcs, VehicleHarness
 
+from bridge.mavlink.link_policy import DEFAULT_MAX_PEERS
 from bridge.mavlink.signing import (
     KEY_BYTES,
     Signer,
@@ -138,3 +140,81 @@ def test_the_timestamp_never_goes_back_across_restarts(tmp_path):
     path.write_text("garbage")
     with pytest.raises(SigningKeyError, match="signing timestamp file"):
         Signer(SigningConfig(KEY, timestamp_path=path))
+
+
+def raw_socket() -> socket.socket:
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.bind(("127.0.0.1", 0))
+    sock.settimeout(WAIT_S)
+    return sock
+
+
+def test_a_captured_arm_replayed_from_another_port_does_not_arm(tmp_path):
+    """Issue 13 defect 1: the stream's last timestamp holds across sockets."""
+    config = SigningConfig(KEY, timestamp_path=tmp_path / "ts")
+    with VehicleHarness(runway=True, signing=config) as harness:
+        gcs = signed_gcs(harness.port, KEY)
+        attacker = raw_socket()
+        try:
+            gcs.wait("HEARTBEAT")
+            arm = gcs.mav.command_long_encode(
+                1, 1, M.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 0, 0, 0, 0, 0, 0
+            ).pack(gcs.mav)
+            gcs.master.write(arm)  # captured on the way
+            assert gcs.wait("COMMAND_ACK").result == M.MAV_RESULT_ACCEPTED
+            assert harness.loop.autopilot.armed
+            ack = gcs.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 0)
+            assert ack.result == M.MAV_RESULT_ACCEPTED
+            wait_for(lambda: not harness.loop.autopilot.armed, "disarmed")
+            rejected = harness.vehicle.stats.signature_rejected
+            attacker.sendto(bytes(arm), ("127.0.0.1", harness.port))
+            wait_for(
+                lambda: harness.vehicle.stats.signature_rejected > rejected, "the replay refused"
+            )
+            assert not harness.loop.autopilot.armed
+        finally:
+            gcs.close()
+            attacker.close()
+
+
+def test_a_peer_that_never_signed_is_sent_nothing(tmp_path):
+    """Issue 13 defect 10: with signing on, telemetry goes only to peers that signed."""
+    config = SigningConfig(KEY, timestamp_path=tmp_path / "ts")
+    with VehicleHarness(signing=config) as harness:
+        gcs = signed_gcs(harness.port, KEY)
+        stranger = raw_socket()
+        stranger_mav = M.MAVLink(None, 250, 190)
+        try:
+            gcs.wait("GLOBAL_POSITION_INT")
+            stranger.sendto(
+                bytes(stranger_mav.heartbeat_encode(M.MAV_TYPE_GCS, 0, 0, 0, 0).pack(stranger_mav)),
+                ("127.0.0.1", harness.port),
+            )
+            wait_for(lambda: len(harness.vehicle.peers) == 2, "the stranger as a peer")
+            for _ in range(3):  # three heartbeats to the signed station: seconds of streams
+                gcs.wait("HEARTBEAT", since=None)
+            stranger.setblocking(False)
+            with pytest.raises(BlockingIOError):
+                stranger.recvfrom(65536)
+        finally:
+            gcs.close()
+            stranger.close()
+
+
+def test_a_listening_link_takes_a_bounded_number_of_peers():
+    """Issue 13 defect 10: one datagram from each of many ports does not make as many peers."""
+    many = 40
+    with VehicleHarness() as harness:
+        sockets = [raw_socket() for _ in range(many)]
+        mav = M.MAVLink(None, 250, 190)
+        try:
+            for sock in sockets:
+                frame = mav.heartbeat_encode(M.MAV_TYPE_GCS, 0, 0, 0, 0).pack(mav)
+                sock.sendto(bytes(frame), ("127.0.0.1", harness.port))
+            endpoint = harness.vehicle.endpoints[0]
+            wait_for(lambda: endpoint.connections + endpoint.refused >= many, "every datagram")
+            assert len(harness.vehicle.peers) == DEFAULT_MAX_PEERS < many
+            assert endpoint.refused == many - DEFAULT_MAX_PEERS
+        finally:
+            for sock in sockets:
+                sock.close()
