@@ -9,6 +9,7 @@ ones, and with signing on streams only to those that signed (defect 10).
 import hashlib
 import socket
 import time
+from types import SimpleNamespace
 
 import pytest
 
@@ -80,12 +81,21 @@ def test_udpout_beyond_loopback_needs_an_explicit_bind():
         open_endpoints(["udpout:no-such-host.invalid:14550"], 1, 1)
 
 
-def test_a_listener_beyond_loopback_is_said():
+def test_a_link_beyond_loopback_is_said():
     endpoint = Endpoint("udpin:127.0.0.1:0", 1, 1)
     try:
         assert exposure(endpoint) is None
     finally:
         endpoint.close()
+    # (a socket on every interface is not bound here: the line from its address alone)
+    every = SimpleNamespace(
+        url="udpin:0.0.0.0:14550",
+        local_address=("0.0.0.0", 14550),
+        signer=None,
+        policy=LinkPolicy(),
+    )
+    line = exposure(every)  # type: ignore[arg-type]
+    assert line is not None and "every interface port 14550" in line and "anyone" in line
 
 
 def test_peers_per_link_are_capped_and_the_silent_forgotten():
