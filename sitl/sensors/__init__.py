@@ -1,13 +1,16 @@
 """Sensor models: each reads a ``sitl.model.truth.Truth`` snapshot, never the simulator.
 
-One file per sensor (imu, barometer, airspeed, gps, magnetometer), the shared error
-processes, latency line and faults in ``noise``, and ``SensorSuite`` (``suite``) that
-owns them all with one seed. Readings are frozen dataclasses in SI units and the
-frames their field names give; MAVLink units are the bridge's business.
+One file per sensor (imu, barometer, airspeed, gps, magnetometer) on the ``Sensor``
+base (``sensor``: the schedule on simulated time), which shares the seeded error
+processes (``noise``), the latency line (``delay``) and the faults (``faults``), and
+``SensorSuite`` (``suite``) that owns them all with one seed. Readings are frozen
+dataclasses in SI units and the frames their field names give; MAVLink units are
+the bridge's business.
 """
 
 from sitl.sensors.airspeed import AirspeedConfig, AirspeedReading, AirspeedSensor
 from sitl.sensors.barometer import Barometer, BarometerConfig, BaroReading
+from sitl.sensors.faults import Fault, FaultKind
 from sitl.sensors.gps import Gps, GpsConfig, GpsFixType, GpsReading
 from sitl.sensors.imu import (
     Accelerometer,
@@ -18,7 +21,8 @@ from sitl.sensors.imu import (
     GyroscopeConfig,
 )
 from sitl.sensors.magnetometer import Magnetometer, MagnetometerConfig, MagReading
-from sitl.sensors.noise import Fault, FaultKind, NoiseChannel, NoiseSpec, Sensor
+from sitl.sensors.noise import NoiseChannel, NoiseSpec
+from sitl.sensors.sensor import Sensor
 from sitl.sensors.suite import (
     SENSOR_ALIASES,
     SENSOR_NAMES,

@@ -10,7 +10,9 @@ from dataclasses import dataclass
 
 from sitl import frozen
 from sitl.model.truth import Truth
-from sitl.sensors.noise import FaultEffects, NoiseSpec, Seed, Sensor
+from sitl.sensors.faults import FaultEffects
+from sitl.sensors.noise import NoiseSpec, Seed
+from sitl.sensors.sensor import Sensor
 
 # Sample rate [Hz]: as the barometer (50 Hz; docs/MODEL.md section 18).
 AIRSPEED_RATE_HZ = 50.0

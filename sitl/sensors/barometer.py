@@ -11,7 +11,9 @@ from dataclasses import dataclass
 
 from sitl import frozen
 from sitl.model.truth import Truth
-from sitl.sensors.noise import FaultEffects, NoiseSpec, Seed, Sensor, random_walk_for_steady_state
+from sitl.sensors.faults import FaultEffects
+from sitl.sensors.noise import NoiseSpec, Seed, random_walk_for_steady_state
+from sitl.sensors.sensor import Sensor
 
 # Gazebo-classic models/plane/plane.sdf.jinja: barometer_plugin <pubRate>50</pubRate>
 # ("averages the supported Baro device ODR in PX4", gazebo_barometer_plugin.h).

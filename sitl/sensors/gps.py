@@ -17,14 +17,9 @@ from enum import IntEnum
 from sitl import frozen
 from sitl.geodesy import ned_offset_to_geodetic
 from sitl.model.truth import Truth
-from sitl.sensors.noise import (
-    FaultEffects,
-    FaultKind,
-    NoiseSpec,
-    Seed,
-    Sensor,
-    random_walk_for_steady_state,
-)
+from sitl.sensors.faults import FaultEffects, FaultKind
+from sitl.sensors.noise import NoiseSpec, Seed, random_walk_for_steady_state
+from sitl.sensors.sensor import Sensor
 
 # Rate [Hz]: 10 Hz (docs/MODEL.md section 18; PX4 takes HIL_GPS at 5-20 Hz,
 # docs/PROTOCOL.md section 1).

@@ -19,7 +19,9 @@ from dataclasses import dataclass
 from sitl import frozen
 from sitl.constants import DEG
 from sitl.model.truth import Truth
-from sitl.sensors.noise import FaultEffects, NoiseSpec, Seed, Sensor, white_sigma_from_density
+from sitl.sensors.faults import FaultEffects
+from sitl.sensors.noise import NoiseSpec, Seed, white_sigma_from_density
+from sitl.sensors.sensor import Sensor
 
 # PX4's IMU integration rate: parameter IMU_INTEG_RATE, default 250 Hz, and the rate of
 # HIL_SENSOR that PX4 SITL expects (docs/PROTOCOL.md section 1).

@@ -18,7 +18,9 @@ from sitl import frames, frozen
 from sitl.constants import DEG, WGS84_SEMI_MAJOR_AXIS_M
 from sitl.environment import magnetic
 from sitl.model.truth import Truth
-from sitl.sensors.noise import FaultEffects, NoiseSpec, Seed, Sensor
+from sitl.sensors.faults import FaultEffects
+from sitl.sensors.noise import NoiseSpec, Seed
+from sitl.sensors.sensor import Sensor
 
 # A field model: (lat [deg], lon [deg], alt [m], decimal year) -> (north, east, down) [G].
 FieldModel = Callable[[float, float, float, float], tuple[float, float, float]]

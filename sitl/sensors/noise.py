@@ -1,4 +1,4 @@
-"""What every sensor shares: seeded error processes, a latency line, faults, a schedule.
+"""The seeded error processes every sensor draws from: white noise, bias, seeds.
 
 Error model of one measured vector (unit u, one value per component), after the
 IMU model of Kalibr/Gazebo (Nikolic, "IMU Noise Model", ethz-asl/kalibr wiki; the
@@ -24,40 +24,28 @@ drawn a chunk at a time (``CHUNK_SAMPLES``; n draws of size 1 and one of size n 
 the same numbers), the chunk's errors computed in one compiled call and turned into
 a Python list, so that one sample costs a list lookup and a few float additions.
 
-Faults (``Fault``) change a sensor's output between two simulated times: stuck at
-the last value, an extra bias, a noise multiplier, a dropout (no readings), and for
-a GNSS receiver the loss of its fix. The error processes run on under every fault,
-so that after a fault the streams are those of a run without it.
+The other shared parts of a sensor are beside this module: the latency line
+(``delay``), the faults (``faults``) and the ``Sensor`` base with its schedule
+(``sensor``).
 """
 
 import math
 import operator
-from bisect import bisect_right
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
-from enum import Enum
-from typing import TYPE_CHECKING, Any, Generic, TypeVar
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from sitl.compile.jit import kernel
-from sitl.model.truth import Truth
-
-if TYPE_CHECKING:
-    from _typeshed import DataclassInstance
 
 # Samples drawn per refill of a channel: 1 s of a 250 Hz IMU, 26 s of a 10 Hz GPS.
 # A refill costs ~0.15 us per sample of 3 components (the normals and the Python list),
 # whatever the size; streams do not depend on it.
 CHUNK_SAMPLES = 256
 
-# Slack [s] when comparing simulated times: far below any physics step (>= 1e-4 s),
-# far above the rounding of steps * dt_s after days of simulated time (~1e-11 s).
-TIME_TOLERANCE_S = 1e-9
-
 Vector = tuple[float, ...]
 _add = operator.add  # (map(_add, a, b): a vector sum without a Python loop)
-_floor = math.floor
 Seed = int | np.random.SeedSequence  # a run's seed: an integer or numpy's SeedSequence
 
 
@@ -334,294 +322,3 @@ class NoiseChannel:
             quantum = self.quantum
             values = [math.floor(v / quantum + 0.5) * quantum for v in values]
         return tuple(values)
-
-
-T = TypeVar("T")
-
-
-class DelayLine(Generic[T]):
-    """Items stamped with simulated time, read back as they were some time ago.
-
-    Two lists, stamps and items: ``at`` is a binary search and one deletion of the
-    items it drops.
-    """
-
-    def __init__(self) -> None:
-        """An empty line."""
-        self._times: list[float] = []
-        self._items: list[T] = []
-
-    def __len__(self) -> int:
-        """Items held."""
-        return len(self._times)
-
-    def push(self, time_s: float, item: T) -> None:
-        """Add ``item`` stamped ``time_s`` [s] (times must not decrease)."""
-        self._times.append(time_s)
-        self._items.append(item)
-
-    def at(self, time_s: float) -> T:
-        """The newest item stamped at or before ``time_s`` (the oldest if none is).
-
-        Items older than the one returned are dropped: ask with times that do not
-        decrease.
-        """
-        times = self._times
-        if not times:
-            raise LookupError("the delay line is empty")
-        newest = bisect_right(times, time_s + TIME_TOLERANCE_S) - 1
-        if newest > 0:
-            del times[:newest]
-            del self._items[:newest]
-        return self._items[0]
-
-
-class FaultKind(Enum):
-    """What a fault does to a sensor's readings."""
-
-    STUCK = "stuck"  # repeats the last reading before the fault (new time stamps)
-    BIAS = "bias"  # adds a bias to the primary measurement
-    NOISE = "noise"  # multiplies the white noise of every measurement
-    DROPOUT = "dropout"  # no readings at all
-    GPS_LOSS = "gps-loss"  # a GNSS receiver loses its fix (readings go on, no fix)
-
-
-@dataclass(frozen=True)
-class Fault:
-    """A fault active on simulated time [start_s, end_s) [s].
-
-    ``bias`` (BIAS) is in the unit of the sensor's primary measurement, one value for
-    all components or one per component; ``noise_scale`` (NOISE) multiplies white noise.
-    """
-
-    kind: FaultKind
-    start_s: float = -math.inf
-    end_s: float = math.inf
-    bias: Vector = ()
-    noise_scale: float = 1.0
-
-    def __post_init__(self) -> None:
-        """Check the interval and the fault's parameter."""
-        object.__setattr__(self, "kind", FaultKind(self.kind))
-        object.__setattr__(self, "bias", tuple(float(b) for b in np.atleast_1d(self.bias)))
-        if not self.start_s < self.end_s:
-            raise ValueError(f"a fault needs start_s < end_s, got [{self.start_s}, {self.end_s})")
-        if self.kind is FaultKind.BIAS and not (
-            self.bias and all(math.isfinite(b) for b in self.bias)
-        ):
-            raise ValueError(f"a BIAS fault needs finite bias values, got {self.bias!r}")
-        if not (math.isfinite(self.noise_scale) and self.noise_scale >= 0.0):
-            raise ValueError(f"noise_scale must be finite and >= 0, got {self.noise_scale!r}")
-
-    @classmethod
-    def stuck(cls, start_s: float = -math.inf, end_s: float = math.inf) -> "Fault":
-        """Readings frozen at the last value before start_s."""
-        return cls(FaultKind.STUCK, start_s, end_s)
-
-    @classmethod
-    def biased(
-        cls, bias: float | Vector, start_s: float = -math.inf, end_s: float = math.inf
-    ) -> "Fault":
-        """An extra bias on the primary measurement [its unit]."""
-        return cls(FaultKind.BIAS, start_s, end_s, bias=tuple(np.atleast_1d(bias).tolist()))
-
-    @classmethod
-    def noisy(cls, scale: float, start_s: float = -math.inf, end_s: float = math.inf) -> "Fault":
-        """White noise multiplied by ``scale``."""
-        return cls(FaultKind.NOISE, start_s, end_s, noise_scale=scale)
-
-    @classmethod
-    def dropout(cls, start_s: float = -math.inf, end_s: float = math.inf) -> "Fault":
-        """No readings."""
-        return cls(FaultKind.DROPOUT, start_s, end_s)
-
-    @classmethod
-    def gps_loss(cls, start_s: float = -math.inf, end_s: float = math.inf) -> "Fault":
-        """A GNSS receiver without fix (fix type 0, no satellites)."""
-        return cls(FaultKind.GPS_LOSS, start_s, end_s)
-
-    def active(self, time_s: float) -> bool:
-        """Whether the fault acts at ``time_s`` [s]."""
-        return self.start_s <= time_s < self.end_s
-
-
-@dataclass(frozen=True, slots=True)
-class FaultEffects:
-    """The combined effect of the faults active at one sample."""
-
-    stuck: bool = False
-    dropout: bool = False
-    gps_loss: bool = False
-    noise_scale: float = 1.0  # product of the NOISE faults' scales
-    bias: Vector | None = None  # sum of the BIAS faults' biases [primary unit], None: none
-
-
-NO_FAULTS = FaultEffects()
-
-R = TypeVar("R", bound="DataclassInstance")  # a reading: a dataclass with a time_s field
-
-
-BASIC_FAULTS = frozenset({FaultKind.STUCK, FaultKind.BIAS, FaultKind.NOISE, FaultKind.DROPOUT})
-
-
-class Sensor(Generic[R]):
-    """A sensor sampled at its own rate on simulated time, with latency and faults.
-
-    Call ``update(truth)`` with every truth snapshot (every physics step, times not
-    decreasing): it returns a reading when one is due (at times k / rate_hz, the
-    first at the first call) and None otherwise. A reading at time t measures the
-    truth of t - latency_s (the oldest truth seen, until there is one so old) and is
-    stamped t. Subclasses give ``_measure`` (any faults) and may give a faster
-    ``_measure_clean`` (no faults: the same numbers).
-    """
-
-    supported_faults: frozenset[FaultKind] = BASIC_FAULTS
-    primary_dim: int = 1  # components of the measurement that BIAS faults shift
-
-    def __init__(self, name: str, rate_hz: float, latency_s: float = 0.0) -> None:
-        """Sensor ``name`` at ``rate_hz`` [Hz] that reports truth ``latency_s`` [s] old."""
-        if not (math.isfinite(rate_hz) and rate_hz > 0.0):
-            raise ValueError(f"{name}: rate_hz must be finite and > 0, got {rate_hz!r}")
-        if not (math.isfinite(latency_s) and latency_s >= 0.0):
-            raise ValueError(f"{name}: latency_s must be finite and >= 0, got {latency_s!r}")
-        self.name = name
-        self.rate_hz = rate_hz
-        self.period_s = 1.0 / rate_hz
-        self.latency_s = latency_s
-        self._delay: DelayLine[Truth] | None = DelayLine() if latency_s > 0.0 else None
-        self._faults: list[Fault] = []
-        self._next_due_s = -math.inf
-        self._last_time_s = -math.inf
-        self._last_output: R | None = None
-        self._held: R | None = None
-
-    @property
-    def faults(self) -> tuple[Fault, ...]:
-        """Faults injected and not yet over."""
-        return tuple(self._faults)
-
-    def noise_channel(
-        self, spec: NoiseSpec, dim: int, stream: str, seed: Seed, noise_scale: float
-    ) -> NoiseChannel:
-        """An error channel sampled at this sensor's period.
-
-        Its stream is keyed by (seed, sensor name, stream name): no other sensor shifts it.
-        """
-        return NoiseChannel(
-            spec, dim, self.period_s, stream_seed(seed, self.name, stream), scale=noise_scale
-        )
-
-    def inject(self, fault: Fault) -> None:
-        """Add a fault (it acts on its own interval of simulated time)."""
-        if fault.kind not in self.supported_faults:
-            raise ValueError(f"{self.name} does not support {fault.kind.name} faults")
-        if fault.kind is FaultKind.BIAS and len(fault.bias) not in (1, self.primary_dim):
-            raise ValueError(
-                f"{self.name}: a BIAS fault needs 1 or {self.primary_dim} values, "
-                f"got {len(fault.bias)}"
-            )
-        self._faults.append(fault)
-
-    def clear_faults(self, kind: FaultKind | None = None) -> None:
-        """Remove every fault, or those of one kind (recovery at the next sample)."""
-        if kind is None:
-            self._faults.clear()
-        else:
-            self._faults = [f for f in self._faults if f.kind is not kind]
-
-    def _effects(self, time_s: float) -> FaultEffects:
-        """The faults acting at ``time_s``, combined; expired ones are dropped."""
-        self._faults = [f for f in self._faults if f.end_s > time_s]
-        active = [f for f in self._faults if f.active(time_s)]
-        if not active:
-            return NO_FAULTS
-        scale = 1.0
-        bias: list[float] | None = None
-        for fault in active:
-            if fault.kind is FaultKind.NOISE:
-                scale *= fault.noise_scale
-            elif fault.kind is FaultKind.BIAS:
-                values = fault.bias * self.primary_dim if len(fault.bias) == 1 else fault.bias
-                if bias is None:
-                    bias = list(values)
-                else:
-                    bias = [a + b for a, b in zip(bias, values, strict=True)]
-        kinds = {f.kind for f in active}
-        return FaultEffects(
-            stuck=FaultKind.STUCK in kinds,
-            dropout=FaultKind.DROPOUT in kinds,
-            gps_loss=FaultKind.GPS_LOSS in kinds,
-            noise_scale=scale,
-            bias=None if bias is None else tuple(bias),
-        )
-
-    def idle(self, truth: Truth) -> bool:
-        """True when ``update(truth)`` would give no reading and it has done its work.
-
-        That is when no reading is due and time does not go back: the time is noted
-        and the truth delayed as ``update`` does.
-        """
-        t = truth.time_s
-        if t < self._next_due_s and t >= self._last_time_s:
-            self._last_time_s = t
-            if self._delay is not None:
-                self._delay.push(t, truth)
-            return True
-        return False
-
-    def update(self, truth: Truth) -> R | None:
-        """The reading due at ``truth.time_s``, or None (not due, or a dropout)."""
-        t = truth.time_s
-        if t < self._last_time_s:
-            raise ValueError(
-                f"{self.name}: time went back from {self._last_time_s} s to {t} s; "
-                "reset the sensors"
-            )
-        self._last_time_s = t
-        if self._delay is not None:
-            self._delay.push(t, truth)
-        if t < self._next_due_s:
-            return None
-        return self._take(truth, t)
-
-    def _take(self, truth: Truth, t: float) -> R | None:
-        """The reading due at ``t`` = ``truth.time_s`` [s], or None (a dropout).
-
-        ``update`` without its checks: the caller has refused time going back, delayed
-        the truth and found a reading due (``SensorSuite.sample`` does it for all).
-        """
-        self._last_time_s = t
-        self._next_due_s = (
-            _floor((t + TIME_TOLERANCE_S) * self.rate_hz) + 1
-        ) * self.period_s - TIME_TOLERANCE_S
-        delay = self._delay
-        source = truth if delay is None else delay.at(t - self.latency_s)
-        effects = self._effects(t) if self._faults else NO_FAULTS
-        if effects is NO_FAULTS:  # (no faults, or none acting now)
-            reading = self._measure_clean(source, t)
-            self._held = None
-            self._last_output = reading
-            return reading
-        reading = self._measure(source, t, effects)
-        if effects.stuck:
-            if self._held is None:
-                self._held = reading if self._last_output is None else self._last_output
-            reading = self._restamp(self._held, t)
-        else:
-            self._held = None
-        if effects.dropout:
-            return None
-        self._last_output = reading
-        return reading
-
-    def _restamp(self, reading: R, time_s: float) -> R:
-        """``reading`` (a dataclass) with the time stamp ``time_s``."""
-        return replace(reading, time_s=time_s)
-
-    def _measure(self, truth: Truth, time_s: float, effects: FaultEffects) -> R:
-        """The reading stamped ``time_s`` of ``truth`` under ``effects``."""
-        raise NotImplementedError
-
-    def _measure_clean(self, truth: Truth, time_s: float) -> R:
-        """``_measure(truth, time_s, NO_FAULTS)``; subclasses give a faster one."""
-        return self._measure(truth, time_s, NO_FAULTS)

@@ -32,6 +32,7 @@ from typing import Any
 from sitl.model.truth import Truth
 from sitl.sensors.airspeed import AirspeedConfig, AirspeedReading, AirspeedSensor
 from sitl.sensors.barometer import Barometer, BarometerConfig, BaroReading
+from sitl.sensors.faults import Fault, FaultKind
 from sitl.sensors.gps import Gps, GpsConfig, GpsReading
 from sitl.sensors.imu import (
     Accelerometer,
@@ -42,7 +43,8 @@ from sitl.sensors.imu import (
     GyroscopeConfig,
 )
 from sitl.sensors.magnetometer import FieldModel, Magnetometer, MagnetometerConfig, MagReading
-from sitl.sensors.noise import Fault, FaultKind, Seed, Sensor
+from sitl.sensors.noise import Seed
+from sitl.sensors.sensor import Sensor
 
 Reading = AccelReading | GyroReading | MagReading | BaroReading | AirspeedReading | GpsReading
 

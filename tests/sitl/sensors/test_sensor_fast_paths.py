@@ -33,14 +33,9 @@ from sitl.sensors import (
     SensorSuite,
     SensorSuiteConfig,
 )
-from sitl.sensors.noise import (
-    NO_FAULTS,
-    DelayLine,
-    error_chunk,
-    gauss_markov_path,
-    generator,
-    stream_seed,
-)
+from sitl.sensors.delay import DelayLine
+from sitl.sensors.faults import NO_FAULTS
+from sitl.sensors.noise import error_chunk, gauss_markov_path, generator, stream_seed
 
 DT_S = 0.004  # the physics step of PX4 lockstep (250 Hz)
 

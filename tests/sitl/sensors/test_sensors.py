@@ -40,7 +40,8 @@ from sitl.sensors import (
     SensorSuiteConfig,
     load_sensor_config,
 )
-from sitl.sensors.noise import DelayLine, stream_seed
+from sitl.sensors.delay import DelayLine
+from sitl.sensors.noise import stream_seed
 
 DT_S = 0.004  # the physics step of PX4 lockstep (250 Hz)
 G = STANDARD_GRAVITY_MPS2
