@@ -1,8 +1,8 @@
-"""bridge.run.cursor: the events new since the last look, and those due, each once."""
+"""sitl.cursor: the events new since the last look, and those due, each once."""
 
 from dataclasses import dataclass
 
-from bridge.run.cursor import EventCursor
+from sitl.cursor import EventCursor
 
 
 @dataclass(frozen=True)
