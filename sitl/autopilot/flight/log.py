@@ -11,9 +11,9 @@ import math
 from typing import Protocol
 
 from sitl import frames
-from sitl.autopilot.autopilot import AutopilotStatus
 from sitl.autopilot.estimator import Estimate
 from sitl.autopilot.mission.executor import NavKind, NavTarget
+from sitl.autopilot.status import AutopilotStatus
 from sitl.compile.jit import kernel
 from sitl.geodesy import LocalFrame
 from sitl.model.state import Controls

@@ -32,13 +32,15 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from sitl.autopilot.autopilot import Autopilot, AutopilotEvent, Mode
+from sitl.autopilot.autopilot import Autopilot
 from sitl.autopilot.estimator import Estimate, Estimator, EstimatorConfig
 from sitl.autopilot.flight.log import C_T, LOG_COLUMNS, log_row
 from sitl.autopilot.flight.start import default_home, default_start_controls
 from sitl.autopilot.flight.summary import FlightSummary, summarize
 from sitl.autopilot.mission.executor import MissionItem
+from sitl.autopilot.modes import Mode
 from sitl.autopilot.params import AutopilotParams, params_for
+from sitl.autopilot.status import AutopilotEvent
 from sitl.geodesy import LocalFrame
 from sitl.model.outputs import O_ALPHA
 from sitl.model.state import Controls

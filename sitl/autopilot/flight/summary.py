@@ -13,7 +13,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sitl.autopilot.autopilot import AutopilotEvent, Mode
 from sitl.autopilot.flight.log import (
     C_ACTIVE,
     C_ALPHA,
@@ -32,6 +31,8 @@ from sitl.autopilot.flight.log import (
     C_XTRACK,
     C_XTRACK_TRUE,
 )
+from sitl.autopilot.modes import Mode
+from sitl.autopilot.status import AutopilotEvent
 
 # Capture of a straight leg (as tests/missions/test_autopilot_circuit.py): within this
 # cross-track [m] and under this L1 angle [rad], i.e. on the track and along it.
