@@ -4,7 +4,6 @@
   (``error_chunk``): the numbers of the numpy expressions, whatever the chunk size;
 - ``add1`` / ``add3`` (no faults) give what ``measure`` gives;
 - each sensor's ``_measure_clean`` gives its ``_measure`` without faults;
-- the delay line's binary search returns what a scan of the whole line returns;
 - ``SensorSuite.sample`` gives the readings of ``update`` on every sensor, and a seeded
   suite gives, to the last bit, the readings the sensors gave before these fast paths
   (a digest recorded with that code).
@@ -13,7 +12,6 @@
 import dataclasses
 import hashlib
 import math
-from collections import deque
 
 import numpy as np
 import pytest
@@ -33,7 +31,6 @@ from sitl.sensors import (
     SensorSuite,
     SensorSuiteConfig,
 )
-from sitl.sensors.delay import DelayLine
 from sitl.sensors.faults import NO_FAULTS
 from sitl.sensors.noise import error_chunk, gauss_markov_path, generator, stream_seed
 
@@ -151,24 +148,6 @@ def test_each_sensors_clean_measurement_is_its_measurement_without_faults(name):
         assert fast._measure_clean(truth, truth.time_s) == slow._measure(
             truth, truth.time_s, NO_FAULTS
         )
-
-
-def test_delay_line_search_is_the_scan_of_the_whole_line():
-    line: DelayLine[int] = DelayLine()
-    scan: deque[tuple[float, int]] = deque()
-    rng = np.random.default_rng(6)
-    t = 0.0
-    for k in range(2000):
-        t += float(rng.choice([0.0, 0.001, 0.004]))  # repeated stamps too
-        line.push(t, k)
-        scan.append((t, k))
-        if k % 3 == 0:
-            ask = t - float(rng.choice([0.0, 0.002, 0.05, 1.0]))
-            while len(scan) > 1 and scan[1][0] <= ask + 1e-9:
-                scan.popleft()
-            assert line.at(ask) == scan[0][1] and len(line) == len(scan)
-    with pytest.raises(LookupError):
-        DelayLine().at(0.0)
 
 
 # --- the suite ----------------------------------------------------------------

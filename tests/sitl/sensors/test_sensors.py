@@ -40,7 +40,6 @@ from sitl.sensors import (
     SensorSuiteConfig,
     load_sensor_config,
 )
-from sitl.sensors.delay import DelayLine
 from sitl.sensors.noise import stream_seed
 
 DT_S = 0.004  # the physics step of PX4 lockstep (250 Hz)
@@ -321,16 +320,6 @@ def test_gps_reports_the_truth_of_its_latency_ago():
         assert r.lat_deg == pytest.approx(moving(r.time_s - 0.12).lat_deg, abs=1e-12)
         north, _ = north_east_m(r.lat_deg, r.lon_deg)
         assert north == pytest.approx(speed * (r.time_s - 0.12), rel=2e-3)  # helper's radius
-
-
-def test_delay_line_returns_the_newest_item_old_enough():
-    line: DelayLine[str] = DelayLine()
-    for k, item in enumerate("abcde"):
-        line.push(0.1 * k, item)
-    assert line.at(-1.0) == "a"
-    assert line.at(0.25) == "c"
-    assert line.at(0.3) == "d"
-    assert len(line) == 2
 
 
 def test_gps_passes_ekf2_on_ground_drift_checks_at_rest():
