@@ -2,5 +2,5 @@
 
 Owns the broker URL and TLS settings, the JSON payloads, the commands a broker
 client may send, the link and its ``Service`` for the ``sitl fly`` runner. May
-import ``bridge.run.service``, ``bridge.run.cursor`` and ``sitl``.
+import ``bridge.run.service``, ``sitl.cursor`` and ``sitl``.
 """

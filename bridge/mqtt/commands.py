@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from sitl import json_input
-from sitl.autopilot.autopilot import Mode
+from sitl.autopilot.modes import Mode
 from sitl.environment.wind import FULL_CIRCLE_DEG, check_wind
 from sitl.sim.faults import KNOWN, ScheduledFault
 

@@ -24,14 +24,14 @@ from typing import TYPE_CHECKING, Any
 from bridge.mqtt import telemetry as mqtt_telemetry
 from bridge.mqtt.telemetry import Message
 from bridge.mqtt.url import MqttConfig, default_vehicle, parse_mqtt_url
-from bridge.run.cursor import EventCursor
+from sitl.cursor import EventCursor
 from sitl.environment import atmosphere
 
 if TYPE_CHECKING:  # aiomqtt and the autopilot load only when a service is made
     from bridge.mqtt.commands import Command
     from bridge.mqtt.link import MqttStats
-    from sitl.autopilot.autopilot import AutopilotEvent
     from sitl.autopilot.flight.loop import FlightLoop
+    from sitl.autopilot.status import AutopilotEvent
     from sitl.sim.world import Event as WorldEvent
 
 LOG = logging.getLogger("bridge.mqtt.link")

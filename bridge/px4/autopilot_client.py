@@ -60,13 +60,14 @@ from bridge.px4.hil_decode import (
     hil_state,
     sensor_readings,
 )
-from sitl.autopilot.autopilot import Autopilot, Mode
+from sitl.autopilot.autopilot import Autopilot
 from sitl.autopilot.estimator import Estimate, Estimator
 from sitl.autopilot.flight.log import LOG_COLUMNS, log_row
 from sitl.autopilot.flight.loop import DEFAULT_SETTLE_S
 from sitl.autopilot.flight.summary import FlightSummary, summarize
 from sitl.autopilot.mission.builders import circuit
 from sitl.autopilot.mission.executor import MissionItem
+from sitl.autopilot.modes import Mode
 from sitl.autopilot.params import AutopilotParams, params_for
 from sitl.geodesy import LocalFrame
 from sitl.model.state import Controls

@@ -87,10 +87,10 @@ from bridge.recording.format import (
     time_us,
 )
 from bridge.recording.tlog import MAVLINK2_MAGIC, TlogWriter, mavlink_crc
-from bridge.run.cursor import EventCursor
-from sitl.autopilot.autopilot import AutopilotEvent
 from sitl.autopilot.flight.loop import FlightLoop
 from sitl.autopilot.mission.executor import MissionItem
+from sitl.autopilot.status import AutopilotEvent
+from sitl.cursor import EventCursor
 from sitl.geodesy import LocalFrame
 from sitl.model.state import Controls, State
 from sitl.model.truth import Truth

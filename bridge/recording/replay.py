@@ -29,12 +29,12 @@ from bridge.recording.format import (
     time_us,
 )
 from bridge.recording.reader import Recording, TruthSamples
-from bridge.run.cursor import EventCursor
 from bridge.run.pacer import Pacer
 from bridge.vehicle.modes import identity_named
 from bridge.vehicle.telemetry import Snapshot, attitude, global_position_int, heartbeat, vfr_hud
 from sitl import frames
-from sitl.autopilot.autopilot import Mode
+from sitl.autopilot.modes import Mode
+from sitl.cursor import EventCursor
 from sitl.geodesy import LocalFrame
 from sitl.model.state import Controls
 from sitl.profile.aircraft import AircraftProfile

@@ -46,9 +46,9 @@ from bridge.run.pacer import Pacer
 from bridge.run.progress import FlightProgress, summary_table
 from bridge.run.service import Service
 from bridge.run.summary import CompletionWatch, FlightReport, flight_report
-from sitl.autopilot.autopilot import Mode
 from sitl.autopilot.flight.loop import FlightLoop
 from sitl.autopilot.mission.executor import NAV_COMMANDS, Command, MissionItem
+from sitl.autopilot.modes import Mode
 from sitl.autopilot.params import AutopilotParams, params_for
 from sitl.environment.conditions import Environment
 from sitl.environment.wind import SteadyWind

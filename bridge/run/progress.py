@@ -17,11 +17,11 @@ from rich.live import Live
 from rich.table import Table
 from rich.text import Text
 
-from bridge.run.cursor import EventCursor
 from bridge.run.summary import POSITIONED_NAV_COMMANDS, FlightReport
-from sitl.autopilot.autopilot import AutopilotEvent
 from sitl.autopilot.flight.loop import FlightLoop
 from sitl.autopilot.mission.executor import NavKind
+from sitl.autopilot.status import AutopilotEvent
+from sitl.cursor import EventCursor
 from sitl.sim.world import Event as WorldEvent
 
 # Redraw the live line at most this often [Hz] (rich's own default is 4).

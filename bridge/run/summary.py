@@ -37,7 +37,6 @@ from typing import Any
 
 import numpy as np
 
-from sitl.autopilot.autopilot import Mode
 from sitl.autopilot.flight.log import C_EAST, C_NORTH
 from sitl.autopilot.flight.loop import FlightLoop
 from sitl.autopilot.flight.summary import FlightSummary
@@ -48,6 +47,7 @@ from sitl.autopilot.mission.executor import (
     MissionItem,
     NavKind,
 )
+from sitl.autopilot.modes import Mode
 
 # On the end circle this long [s] of simulated time counts as loitering there
 # (about a third of a 500 m circle at 50 m/s).

@@ -2,5 +2,5 @@
 
 Owns the vehicle (heartbeat, streams, links), its commands, flight-mode encodings,
 telemetry messages, and the mission and parameter protocols. May import
-``bridge.mavlink``, ``bridge.run.cursor`` (the events it reports) and ``sitl``.
+``bridge.mavlink``, ``sitl.cursor`` (the events it reports) and ``sitl``.
 """

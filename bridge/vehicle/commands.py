@@ -17,9 +17,9 @@ from bridge.mavlink.endpoints import Peer
 from bridge.vehicle.mission_protocol import MAX_ALTITUDE_M, MissionProtocol
 from bridge.vehicle.modes import Identity, decode_mode
 from bridge.vehicle.telemetry import ready_to_arm
-from sitl.autopilot.autopilot import Mode
 from sitl.autopilot.flight.loop import FlightLoop
 from sitl.autopilot.mission.executor import Command
+from sitl.autopilot.modes import Mode
 
 M = mavlink
 UINT16_MAX = 65535

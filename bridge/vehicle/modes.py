@@ -21,7 +21,7 @@ import math
 from dataclasses import dataclass
 
 from bridge.mavlink.dialect import mavlink
-from sitl.autopilot.autopilot import Mode
+from sitl.autopilot.modes import Mode
 
 CUSTOM_MODE_ENABLED = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED  # 1
 FLAG_TEST = mavlink.MAV_MODE_FLAG_TEST_ENABLED  # 2

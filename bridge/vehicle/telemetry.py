@@ -21,10 +21,10 @@ from typing import Any
 from bridge.mavlink.dialect import mavlink
 from bridge.mavlink.units import int16, int32, uint16_or_unknown
 from bridge.vehicle.modes import Identity, base_mode, custom_mode
-from sitl.autopilot.autopilot import Mode
 from sitl.autopilot.control.landing import LandPhase
 from sitl.autopilot.control.takeoff import TakeoffPhase
 from sitl.autopilot.flight.loop import FlightLoop
+from sitl.autopilot.modes import Mode
 from sitl.geodesy import LocalFrame
 from sitl.sensors import GpsReading
 

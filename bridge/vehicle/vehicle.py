@@ -39,16 +39,17 @@ from bridge.mavlink.endpoints import Endpoint, Peer, open_endpoints
 from bridge.mavlink.link_parts import Counters
 from bridge.mavlink.link_policy import DEFAULT_POLICY, LinkPolicy
 from bridge.mavlink.signing import Signer, SigningConfig
-from bridge.run.cursor import EventCursor
 from bridge.vehicle import telemetry
 from bridge.vehicle.commands import ACK_SENT, VehicleCommands, is_message_id
 from bridge.vehicle.mission_protocol import MissionHost, MissionProtocol
 from bridge.vehicle.modes import decode_set_mode_message, identity_named
 from bridge.vehicle.params_protocol import ParamsHost, ParamsProtocol
-from sitl.autopilot.autopilot import AutopilotEvent, Mode, PilotInput
 from sitl.autopilot.flight.loop import FlightLoop
 from sitl.autopilot.mission.executor import MissionItem
+from sitl.autopilot.modes import Mode, PilotInput
 from sitl.autopilot.param_table import ParamTable, SetResult
+from sitl.autopilot.status import AutopilotEvent
+from sitl.cursor import EventCursor
 from sitl.geodesy import LocalFrame
 from sitl.sensors import GpsReading
 from sitl.sim.faults import ScheduledFault

@@ -60,9 +60,6 @@ from sitl.cursor import EventCursor
 from sitl.geodesy import LocalFrame
 from sitl.model.state import Controls
 
-# The types the Autopilot takes and gives, importable with it.
-__all__ = ["Autopilot", "AutopilotEvent", "AutopilotStatus", "Mode", "PilotInput"]
-
 # Above this height over home [m] (or faster than the minimum airspeed) the vehicle
 # counts as in the air: disarming is refused and EXTENDED_SYS_STATE says "in air".
 IN_AIR_HEIGHT_M = 5.0

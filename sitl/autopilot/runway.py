@@ -13,12 +13,7 @@ Heights are above home [m], positions north/east of home [m].
 import math
 
 from sitl.autopilot.control.attitude import AttitudeState
-from sitl.autopilot.control.landing import (
-    LandingOutput,
-    LandingState,
-    landing_step,
-    start_landing,
-)
+from sitl.autopilot.control.landing import LandingOutput, LandingState, landing_step, start_landing
 from sitl.autopilot.control.takeoff import (
     TakeoffOutput,
     TakeoffState,

@@ -12,9 +12,10 @@ import time
 import numpy as np
 import pytest
 
-from sitl.autopilot.autopilot import Autopilot, Mode
+from sitl.autopilot.autopilot import Autopilot
 from sitl.autopilot.estimator import Estimate
 from sitl.autopilot.mission.executor import Command, MissionItem
+from sitl.autopilot.modes import Mode
 from sitl.autopilot.params import C172_PARAMS
 from sitl.environment.conditions import Environment
 from sitl.geodesy import LocalFrame

@@ -15,12 +15,12 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from sitl.autopilot.autopilot import Mode
 from sitl.autopilot.estimator import Estimate
 from sitl.autopilot.failsafe import GPS_SETTLE_S, FailsafeContext, Failsafes
 from sitl.autopilot.flight.log import C_ALT, C_EAST, C_HEADING, C_MODE, C_NORTH, C_ROLL, C_T
 from sitl.autopilot.flight.loop import FlightLoop
 from sitl.autopilot.mission.executor import MissionItem, NavPosition
+from sitl.autopilot.modes import Mode
 from sitl.autopilot.params import C172_PARAMS, AutopilotParams
 from sitl.environment.conditions import Environment
 from sitl.geodesy import LocalFrame

@@ -19,11 +19,11 @@ import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
 from bridge.vehicle.telemetry import landed_state
-from sitl.autopilot.autopilot import Mode
 from sitl.autopilot.control.takeoff import RunwayLine
 from sitl.autopilot.flight.loop import FlightLoop
 from sitl.autopilot.mission.executor import Command
 from sitl.autopilot.mission.files import load_mission
+from sitl.autopilot.modes import Mode
 from sitl.environment.conditions import Environment
 from sitl.geodesy import LocalFrame
 from sitl.model.state import Controls

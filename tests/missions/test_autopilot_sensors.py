@@ -13,7 +13,6 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from sitl.autopilot.autopilot import Mode
 from sitl.autopilot.flight.log import (
     C_ALPHA,
     C_ALT,
@@ -33,6 +32,7 @@ from sitl.autopilot.flight.log import (
 from sitl.autopilot.flight.loop import FlightResult, fly_mission
 from sitl.autopilot.flight.summary import summarize
 from sitl.autopilot.mission.executor import Command, MissionItem
+from sitl.autopilot.modes import Mode
 from sitl.autopilot.params import params_for
 from sitl.constants import STANDARD_GRAVITY_MPS2
 from sitl.environment import atmosphere

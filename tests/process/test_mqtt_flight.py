@@ -17,9 +17,9 @@ from mosquitto import Broker, Listener, wait_for
 
 from bridge.mqtt.service import MqttService, add_mqtt_arguments, mqtt_service_from_args
 from bridge.mqtt.url import parse_mqtt_url
-from sitl.autopilot.autopilot import Mode
 from sitl.autopilot.flight.loop import FlightLoop
 from sitl.autopilot.mission.executor import MissionItem
+from sitl.autopilot.modes import Mode
 from sitl.environment.conditions import Environment
 from sitl.geodesy import LocalFrame
 from sitl.profile.aircraft import load_aircraft

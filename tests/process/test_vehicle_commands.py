@@ -9,8 +9,8 @@ import pytest
 from vehicle_harness import HOME, Gcs, VehicleHarness, distance_m
 
 from bridge.vehicle.telemetry import S as M
-from sitl.autopilot.autopilot import Mode
 from sitl.autopilot.mission.executor import MissionItem
+from sitl.autopilot.modes import Mode
 
 MISSION = [
     MissionItem.waypoint(*HOME.to_geodetic(3000.0, 3000.0), 300.0),

@@ -13,8 +13,8 @@ os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil
 
 from bridge.vehicle.telemetry import S as M
-from sitl.autopilot.autopilot import Mode
 from sitl.autopilot.mission.executor import MissionItem
+from sitl.autopilot.modes import Mode
 
 
 def vehicle_beat(gcs: Gcs, condition=lambda m: True, timeout_s: float = 3.0):

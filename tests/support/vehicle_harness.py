@@ -20,9 +20,9 @@ from pymavlink import mavutil
 from bridge.mavlink.signing import SigningConfig
 from bridge.run.pacer import Pacer
 from bridge.vehicle.vehicle import MavlinkVehicle
-from sitl.autopilot.autopilot import Mode
 from sitl.autopilot.flight.loop import FlightLoop
 from sitl.autopilot.mission.executor import MissionItem
+from sitl.autopilot.modes import Mode
 from sitl.autopilot.params import params_for
 from sitl.environment.conditions import Environment
 from sitl.geodesy import LocalFrame

@@ -10,7 +10,7 @@ from bridge.mqtt import telemetry as mqtt_telemetry
 from bridge.mqtt.commands import CommandError, FaultCommand, ModeCommand, WindCommand, parse_command
 from bridge.mqtt.service import add_mqtt_arguments, mqtt_service_from_args
 from bridge.mqtt.url import PASSWORD_ENV, MqttConfig, parse_mqtt_url
-from sitl.autopilot.autopilot import Mode
+from sitl.autopilot.modes import Mode
 
 
 def test_a_full_url_gives_host_port_user_password_and_prefix():
@@ -115,7 +115,7 @@ def test_commands_parse_to_typed_commands():
     assert fail.fault.name == "gps-loss"
     bias = parse_command('{"command": "fail", "fault": "baro-bias", "value": 50}')
     assert bias.fault.value == (50.0,)
-    wind = parse_command('{"command": "wind", "speed_mps": 10, "from_deg": 630}')
+    wind = parse_command('{"command": "wind", "speed_mps": 10, "from_deg": -90}')
     assert wind == WindCommand(10.0, 270.0)
 
 
@@ -133,7 +133,7 @@ def test_commands_parse_to_typed_commands():
         ('{"command": "fail", "fault": "baro-bias"}', "needs a value"),
         ('{"command": "fail", "fault": "gps-loss", "value": 3}', "takes no value"),
         ('{"command": "fail", "fault": "baro-bias", "value": "x"}', "number"),
-        ('{"command": "wind", "speed_mps": -1, "from_deg": 0}', ">= 0"),
+        ('{"command": "wind", "speed_mps": -1, "from_deg": 0}', r"outside \[0, 60\] m/s"),
         ('{"command": "wind", "speed_mps": 5}', "from_deg"),
         ('{"command": "wind", "speed_mps": true, "from_deg": 0}', "speed_mps"),
         ('{"command": "rtl", "id": {"a": 1}}', "id"),

@@ -24,10 +24,10 @@ from bridge.vehicle.modes import (
 from bridge.vehicle.telemetry import S as M
 from bridge.vehicle.telemetry import landed_state, statustext
 from bridge.vehicle.vehicle import MavlinkVehicle
-from sitl.autopilot.autopilot import Mode
 from sitl.autopilot.control.landing import LandPhase
 from sitl.autopilot.control.takeoff import TakeoffPhase
 from sitl.autopilot.mission.executor import Command, MissionItem
+from sitl.autopilot.modes import Mode
 from sitl.autopilot.param_table import MAX_NAME_LENGTH, ParamTable
 from sitl.autopilot.params import C172_PARAMS
 from sitl.geodesy import LocalFrame

@@ -5,8 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from sitl.autopilot.autopilot import Autopilot, Mode, PilotInput
+from sitl.autopilot.autopilot import Autopilot
 from sitl.autopilot.estimator import Estimate
+from sitl.autopilot.modes import Mode, PilotInput
 from sitl.autopilot.params import C172_PARAMS
 from sitl.environment.conditions import Environment
 from sitl.geodesy import LocalFrame

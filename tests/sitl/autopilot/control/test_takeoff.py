@@ -11,12 +11,13 @@ from dataclasses import replace
 
 import pytest
 
-from sitl.autopilot.autopilot import Autopilot, Mode
+from sitl.autopilot.autopilot import Autopilot
 from sitl.autopilot.control.landing import glide_path_alt_rel_m, start_landing
 from sitl.autopilot.control.takeoff import RunwayLine, ground_steering_rudder
 from sitl.autopilot.estimator import Estimate
 from sitl.autopilot.flight.loop import FlightLoop
 from sitl.autopilot.mission.executor import MissionItem
+from sitl.autopilot.modes import Mode
 from sitl.autopilot.params import C172_PARAMS
 from sitl.geodesy import LocalFrame
 from sitl.model.state import Controls

@@ -5,7 +5,7 @@ import math
 
 import pytest
 
-from sitl.autopilot.autopilot import Autopilot, Mode
+from sitl.autopilot.autopilot import Autopilot
 from sitl.autopilot.mission.executor import (
     Command,
     MissionExecutor,
@@ -13,6 +13,7 @@ from sitl.autopilot.mission.executor import (
     NavKind,
     NavPosition,
 )
+from sitl.autopilot.modes import Mode
 from sitl.autopilot.params import C172_PARAMS
 from sitl.geodesy import LocalFrame
 from tests.sitl.autopilot.control.test_laws import estimate
