@@ -29,15 +29,11 @@ station to command, or with --air-start 300 m above it loitering.
 
 import argparse
 import math
-import signal
 import sys
-import threading
 import time
-from collections.abc import Callable, Iterator, Sequence
-from contextlib import contextmanager
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from types import FrameType
 from typing import IO, Any
 
 from rich.console import Console
@@ -45,6 +41,7 @@ from rich.console import Console
 from bridge.run.pacer import Pacer
 from bridge.run.progress import FlightProgress, summary_table
 from bridge.run.service import Service
+from bridge.run.stop import EXIT_INTERRUPTED, StopFlag, stop_on_signals
 from bridge.run.summary import CompletionWatch, FlightReport, flight_report
 from sitl.autopilot.autopilot import Mode
 from sitl.autopilot.flight.loop import FlightLoop
@@ -234,38 +231,6 @@ def build_loop(request: BuiltinRequest) -> tuple[FlightLoop, Start]:
     return loop, start
 
 
-class StopFlag:
-    """Set by SIGINT / SIGTERM while a run is flying: the loop stops after the step."""
-
-    def __init__(self) -> None:
-        """Not set."""
-        self.signal: int | None = None
-
-    def __bool__(self) -> bool:
-        """True once a signal arrived."""
-        return self.signal is not None
-
-    def handle(self, signum: int, frame: FrameType | None) -> None:
-        """The signal handler: note it (a second SIGINT interrupts at once)."""
-        if self.signal == signal.SIGINT and signum == signal.SIGINT:
-            raise KeyboardInterrupt
-        self.signal = signum
-
-
-@contextmanager
-def stop_on_signals(flag: StopFlag) -> Iterator[StopFlag]:
-    """SIGINT and SIGTERM set ``flag`` instead of killing (main thread only)."""
-    if threading.current_thread() is not threading.main_thread():
-        yield flag
-        return
-    previous = {s: signal.signal(s, flag.handle) for s in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        yield flag
-    finally:
-        for s, handler in previous.items():
-            signal.signal(s, handler)
-
-
 ServiceFactory = Callable[[FlightLoop], Sequence[Service]]
 
 
@@ -301,8 +266,22 @@ def run(
 
     ``make_services(loop)`` builds the services once the loop exists, before its
     first step (the recorder writes the start); they are closed at the end however
-    it ends. ``stop`` (a StopFlag) ends the flight after the step in which it is set.
+    it ends. ``stop`` (a StopFlag) ends the flight after the step in which it is set;
+    SIGINT and SIGTERM set it from the start to the printed summary (bridge.run.stop),
+    so a signal never cuts the services' closing or the summary short.
     """
+    stop = stop if stop is not None else StopFlag()
+    with stop_on_signals(stop):
+        return _run(request, make_services, out, stop)
+
+
+def _run(
+    request: BuiltinRequest,
+    make_services: ServiceFactory | None,
+    out: IO[str] | None,
+    stop: StopFlag,
+) -> FlightReport:
+    """``run`` with its signal handlers in place."""
     console = Console(  # --progress: the live line (and colours) even without a terminal
         file=out or sys.stdout, highlight=False, force_terminal=True if request.progress else None
     )
@@ -315,14 +294,13 @@ def run(
     if duration is None and mission is not None:
         duration = DEFAULT_MISSION_DURATION_S
     n_steps = math.inf if duration is None else round(duration / loop.dt_s)
-    stop = stop if stop is not None else StopFlag()
     pacer = Pacer(request.speed)
     progress = FlightProgress(console, live=request.progress)
     per_step = records_every_step(services)
     next_check = CHECK_EVERY_STEPS
     wall0, cpu0 = time.perf_counter(), time.process_time()
     try:
-        with stop_on_signals(stop), progress:
+        with progress:
             pacer.start(loop.time_s)
             while loop.steps < n_steps and not stop:
                 if per_step:
@@ -519,4 +497,8 @@ def fly_from_args(args: argparse.Namespace) -> int:
             _say("sitl: upload a mission, switch to AUTO and arm; Ctrl-C (or SIGTERM) stops")
         return services
 
-    return run(request, make_services).exit_status
+    try:
+        return run(request, make_services).exit_status
+    except KeyboardInterrupt:  # a second Ctrl-C: the services were closed on the way out
+        print("sitl: interrupted again: stopped at once", file=sys.stderr, flush=True)
+        return EXIT_INTERRUPTED

@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from tlog_end import recorded_until_s
 
 from bridge.cli.main import main
 from bridge.run.builtin import (
@@ -221,9 +222,34 @@ def _wait_for_line(process: subprocess.Popen, text: str) -> list[str]:
     raise AssertionError(f"{text!r} never printed: {''.join(lines)}")
 
 
+def _latest_time_boot_s(gcs: socket.socket) -> float:
+    """The newest time_boot_ms [s, simulated] in the vehicle's datagrams waiting on ``gcs``."""
+    from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+    parser = mavlink.MAVLink(None)
+    parser.robust_parsing = True
+    latest = 0.0
+    gcs.setblocking(False)
+    try:
+        while True:
+            try:
+                data = gcs.recv(65536)
+            except BlockingIOError:
+                return latest
+            for message in parser.parse_buffer(data) or []:
+                if hasattr(message, "time_boot_ms"):
+                    latest = max(latest, message.time_boot_ms / 1e3)
+    finally:
+        gcs.setblocking(True)
+
+
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
 def test_without_a_mission_a_signal_shuts_down_cleanly(tmp_path, signum):
-    """Serve ground stations at real time until a signal: exit 0, summary and recording."""
+    """Serve ground stations at real time until a signal: exit 0, summary and recording.
+
+    The recording reads to the end (pymavlink) and reaches the newest simulated
+    time the ground station was sent before the signal, less 0.5 s at most.
+    """
     summary = tmp_path / "served.json"
     args = ["--speed", "1", "--summary", str(summary)]
     gcs = None
@@ -242,10 +268,14 @@ def test_without_a_mission_a_signal_shuts_down_cleanly(tmp_path, signum):
     process = subprocess.Popen(
         [*SITL, "fly", *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
     )
+    seen_s = 0.0
     try:
         _wait_for_line(process, "sitl: flying ground stations")
         if gcs is not None:
             assert gcs.recv(4096)  # the vehicle is on the network
+            while seen_s < 1.0:  # a second flown, then what it was last sent
+                gcs.recv(1, socket.MSG_PEEK)
+                seen_s = _latest_time_boot_s(gcs)
         process.send_signal(signum)
         out, err = process.communicate(timeout=PROCESS_TIMEOUT_S)
     finally:
@@ -254,15 +284,13 @@ def test_without_a_mission_a_signal_shuts_down_cleanly(tmp_path, signum):
         if gcs is not None:
             gcs.close()
     assert process.returncode == 0, out + err
+    assert "Traceback" not in err, err
     assert "sitl fly: served (exit 0)" in out
     s = json.loads(summary.read_text())
     assert s["outcome"] == "served" and s["reason"] == "stopped" and s["start"] == "runway"
     assert s["items_total"] == 0 and s["sim_time_s"] > 0.0
     if record is not None:
-        from pymavlink import mavutil
-
-        log = mavutil.mavlink_connection(str(record))
-        assert log.recv_match(blocking=False) is not None  # flushed and readable
+        assert recorded_until_s(record) >= seen_s - 0.5  # whole, read to the end
 
 
 def test_a_signal_during_a_mission_ends_it_as_interrupted(square, tmp_path):
