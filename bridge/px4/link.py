@@ -7,12 +7,17 @@ pacing are the runner's policy (bridge.px4.run); the link offers waits with a
 timeout that block on the socket (select), never spin.
 
 One PX4 at a time: a second connection while one is active is closed at once.
+A PX4 that stops reading is disconnected: every write must be taken in full within
+``send_timeout_s`` (SEND_TIMEOUT_S, 1 s, by default), else the link drops the
+connection, counts it (``send_timeouts``) and raises Px4SendTimeoutError, a
+Px4DisconnectedError: the session ends as when PX4 leaves. (Without it, once the
+kernel's buffers are full, a peer that stops reading blocks the simulator for ever.)
 Frames that fail to parse are counted as malformed, messages the link has no use
 for as foreign; both are dropped. The messages are ``common`` ones, framed and
 parsed with bridge.mavlink.dialect (``ardupilotmega``, which includes ``common``).
 
-The lockstep path costs two system calls a step: one ``send`` (every frame due,
-concatenated) and one blocking ``recv_into`` a preallocated buffer with a kernel
+The lockstep path costs two system calls a step: one non-blocking ``send`` (every
+frame due, concatenated) and one blocking ``recv_into`` a preallocated buffer with a kernel
 receive timeout (``Px4Link._await``); a read that is nothing but whole
 HIL_ACTUATOR_CONTROLS frames is parsed by bridge.px4.hil_codec straight from that
 buffer, anything else by pymavlink.
@@ -43,6 +48,11 @@ MODE_FLAG_SAFETY_ARMED = 128  # HIL_ACTUATOR_CONTROLS.mode bit while armed
 RECV_BYTES = 65536
 SERVER_CHECK_S = 0.05  # wall time between looks at the server socket in lockstep waits
 DEFAULT_BAUD = 921600  # PX4 HITL over USB (the rate is nominal on USB CDC)
+# A write PX4 has not taken in full within this [s] disconnects it. The clock starts
+# only once the kernel's buffers are full (hundreds of kB on loopback: thousands of
+# steps of ~150 bytes, seconds of a PX4 that reads nothing): 1 s more is a hundred of
+# Gazebo's 10 ms lockstep waits, and a stuck peer is told apart from a hung simulator.
+SEND_TIMEOUT_S = 1.0
 
 
 class Stream(Protocol):
@@ -60,8 +70,8 @@ class Stream(Protocol):
         """Read into ``buffer``; the byte count, 0 when the other end is gone."""
         ...
 
-    def sendall(self, data: bytes) -> None:
-        """Write all of data."""
+    def send(self, data: memoryview, flags: int = ...) -> int:
+        """Write what fits now (``flags`` MSG_DONTWAIT: never block); the byte count."""
         ...
 
     def close(self) -> None:
@@ -77,7 +87,8 @@ class SerialStream:
         speed = getattr(termios, f"B{baud}", None)
         if speed is None:
             raise ValueError(f"unsupported baud rate {baud}")
-        self._fd = os.open(device, os.O_RDWR | os.O_NOCTTY)
+        # non-blocking: reads come after poll() says there is data, writes take what fits
+        self._fd = os.open(device, os.O_RDWR | os.O_NOCTTY | os.O_NONBLOCK)
         try:
             tty.setraw(self._fd)
             attributes = termios.tcgetattr(self._fd)
@@ -95,6 +106,8 @@ class SerialStream:
         """Up to n bytes; b"" when the other end hung up (EIO on a pty)."""
         try:
             return os.read(self._fd, n)
+        except BlockingIOError:
+            raise  # (nothing to read yet: not a hang-up)
         except OSError:
             return b""
 
@@ -102,14 +115,14 @@ class SerialStream:
         """Read into ``buffer``; 0 when the other end hung up (EIO on a pty)."""
         try:
             return os.readv(self._fd, [buffer])
+        except BlockingIOError:
+            raise  # (nothing to read yet: not a hang-up)
         except OSError:
             return 0
 
-    def sendall(self, data: bytes) -> None:
-        """Write all of data (blocking)."""
-        view = memoryview(data)
-        while view:
-            view = view[os.write(self._fd, view) :]
+    def send(self, data: memoryview, flags: int = 0) -> int:
+        """Write what fits now (never blocks: the device is non-blocking); the byte count."""
+        return os.write(self._fd, data)
 
     def close(self) -> None:
         """Close the device."""
@@ -120,6 +133,10 @@ class SerialStream:
 
 class Px4DisconnectedError(ConnectionError):
     """PX4 closed the connection (or it broke)."""
+
+
+class Px4SendTimeoutError(Px4DisconnectedError):
+    """PX4 stopped reading: a write was not taken within the send timeout; disconnected."""
 
 
 @dataclass
@@ -137,13 +154,20 @@ class LinkStats(Counters):
     refused_connections: int = 0
     rejected_controls: int = 0
     lockstep_timeouts: int = 0
+    send_timeouts: int = 0  # PX4 did not read within the send timeout: disconnected
 
 
 class Px4Link:
     """The TCP server end of PX4's simulator link (see the module docstring)."""
 
-    def __init__(self, host: str = "127.0.0.1", port: int = BASE_PORT) -> None:
-        """Bind and listen on host:port (port 0: an ephemeral port, see ``port``)."""
+    def __init__(
+        self, host: str = "127.0.0.1", port: int = BASE_PORT, send_timeout_s: float = SEND_TIMEOUT_S
+    ) -> None:
+        """Bind and listen on host:port (port 0: an ephemeral port, see ``port``).
+
+        ``send_timeout_s`` [s]: a write PX4 has not taken in full by then disconnects it.
+        """
+        self.send_timeout_s = send_timeout_s
         self._server: socket.socket | None = socket.create_server((host, port), backlog=2)
         self._server.setblocking(False)
         self.host = host
@@ -152,9 +176,12 @@ class Px4Link:
         self._setup()
 
     @classmethod
-    def serial(cls, device: str, baud: int = DEFAULT_BAUD) -> "Px4Link":
+    def serial(
+        cls, device: str, baud: int = DEFAULT_BAUD, send_timeout_s: float = SEND_TIMEOUT_S
+    ) -> "Px4Link":
         """A link over a serial device (PX4 HITL): connected from the start, no server."""
         link = cls.__new__(cls)
+        link.send_timeout_s = send_timeout_s
         link._server = None
         link.host, link.port = device, baud
         link._conn = SerialStream(device, baud)
@@ -237,13 +264,39 @@ class Px4Link:
             self._sendall(data)
 
     def _sendall(self, data: bytes) -> None:
-        if self._conn is None:
+        """Write all of ``data`` within ``send_timeout_s``, or disconnect PX4.
+
+        One non-blocking ``send`` takes it all when PX4 reads (the usual case: one
+        system call); what is left is written as poll() says the stream can take
+        more, until the deadline. Px4DisconnectedError when the stream broke,
+        Px4SendTimeoutError (counted in ``send_timeouts``) when PX4 did not read in
+        time.
+        """
+        conn = self._conn
+        if conn is None:
             raise Px4DisconnectedError("not connected")
+        view = memoryview(data)
+        deadline = math.inf
         try:
-            self._conn.sendall(data)
+            while True:
+                with contextlib.suppress(BlockingIOError):  # (nothing fits now)
+                    view = view[conn.send(view, socket.MSG_DONTWAIT) :]
+                if not view:
+                    return
+                if deadline == math.inf:
+                    deadline = time.monotonic() + self.send_timeout_s
+                remaining = deadline - time.monotonic()
+                if remaining <= 0.0 or not _writable(conn, remaining):
+                    break
         except OSError as error:
             self._drop()
             raise Px4DisconnectedError(f"send failed: {error}") from error
+        self.stats.send_timeouts += 1
+        self._drop()
+        raise Px4SendTimeoutError(
+            f"PX4 did not read for {self.send_timeout_s:g} s (send timeout, "
+            f"{len(view)} bytes unsent)"
+        )
 
     def _drop(self) -> None:
         if self._conn is not None:
@@ -432,3 +485,11 @@ class Px4Link:
         self.mav.command_ack_send(
             message.command, result, 0, 0, message.get_srcSystem(), message.get_srcComponent()
         )
+
+
+def _writable(stream: Stream, timeout_s: float) -> bool:
+    """Wait up to ``timeout_s`` [s] until ``stream`` can take more bytes; False: it cannot."""
+    poller = select.poll()
+    poller.register(stream.fileno(), select.POLLOUT)
+    # poll's timeout is in ms, rounded up (never a busy wait on a sub-ms remainder)
+    return bool(poller.poll(math.ceil(timeout_s * 1e3)))

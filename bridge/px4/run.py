@@ -7,6 +7,12 @@ and then, while PX4 is armed, waits for the answer to each HIL_SENSOR for at mos
 ``lockstep_timeout_s`` (Gazebo's lesson: a short wait, never a long one; see
 ``Lockstep`` for what a timeout leaves behind). Pacing: ``speed`` times real time,
 or as fast as possible (``math.inf``).
+
+The run ends when PX4 leaves (or stops reading: bridge.px4.link's send timeout, said
+on stderr), at ``duration_s``, at a crash, or at SIGINT (Ctrl-C) / SIGTERM, which
+stop it after the step (bridge.run.stop): however it ends, the link is closed, the
+recording flushed and closed, and the stats printed. Exit status 0 (ended, stopped
+by a signal or PX4 gone), 1 crash, 130 (EXIT_INTERRUPTED) for a second Ctrl-C.
 """
 
 import argparse
@@ -24,8 +30,16 @@ from bridge.px4.hil_messages import (
     hil_state_quaternion_values,
     time_usec,
 )
-from bridge.px4.link import BASE_PORT, DEFAULT_BAUD, Px4DisconnectedError, Px4Link
+from bridge.px4.link import (
+    BASE_PORT,
+    DEFAULT_BAUD,
+    SEND_TIMEOUT_S,
+    Px4DisconnectedError,
+    Px4Link,
+    Px4SendTimeoutError,
+)
 from bridge.run.pacer import Pacer
+from bridge.run.stop import EXIT_INTERRUPTED, StopFlag, stop_on_signals
 from sitl.environment.conditions import Environment
 from sitl.model.state import Controls
 from sitl.profile.actuators import ChannelMixer, NonFiniteControlsError
@@ -51,6 +65,9 @@ LOCKSTEP_TIMEOUT_S = 0.010
 # of thousands of HIL_SENSORs and lockstep would start with a timeout.
 FREE_RUN_SPEED = 1.0
 EXIT_DEPARTED = 1
+# While waiting for PX4 to connect, the stop flag is looked at this often [s]: a
+# signal ends the wait within it.
+STOP_CHECK_S = 0.1
 
 
 def speed_factor(text: str | None) -> float:
@@ -80,6 +97,7 @@ class FlyRequest:
     heading_deg: float = HOME_HEADING_DEG
     field_elevation_m: float = HOME_ELEVATION_M
     lockstep_timeout_s: float = LOCKSTEP_TIMEOUT_S
+    send_timeout_s: float = SEND_TIMEOUT_S  # PX4 not reading for this long is disconnected
     device: str | None = None  # serial device for HITL instead of the TCP server
     baud: int = DEFAULT_BAUD
     # tlog path (bridge.recording.recorder): config, controls, truth, events
@@ -139,14 +157,28 @@ def _say(out: IO[str], text: str) -> None:
 
 
 def fly(request: FlyRequest, out: IO[str] | None = None) -> int:
-    """Serve one PX4 session; exit status 0 (duration reached or PX4 left), 1 on a crash."""
+    """Serve one PX4 session (module docstring); the exit status.
+
+    SIGINT and SIGTERM stop it from the start to the printed stats (bridge.run.stop).
+    """
     out = out or sys.stdout
+    stop = StopFlag()
+    try:
+        with stop_on_signals(stop):
+            return _serve(request, out, stop)
+    except KeyboardInterrupt:  # a second Ctrl-C: closed and flushed on the way out
+        _say(sys.stderr, "sitl: interrupted again: stopped at once")
+        return EXIT_INTERRUPTED
+
+
+def _serve(request: FlyRequest, out: IO[str], stop: StopFlag) -> int:
+    """Open the link (and the recorder), fly the session, close both, print the stats."""
     world, controls = build_world(request)
     if request.device is not None:
-        link = Px4Link.serial(request.device, request.baud)
+        link = Px4Link.serial(request.device, request.baud, request.send_timeout_s)
         _say(out, f"sitl: serial HITL on {request.device} at {request.baud} baud")
     else:
-        link = Px4Link(request.host, request.port)
+        link = Px4Link(request.host, request.port, request.send_timeout_s)
         _say(out, f"sitl: listening for PX4 on {link.host}:{link.port}")
     if not request.air_start and request.field_elevation_m > HIGH_FIELD_M:
         _say(out, HIGH_FIELD_HINT.format(elevation=request.field_elevation_m))
@@ -160,16 +192,27 @@ def fly(request: FlyRequest, out: IO[str] | None = None) -> int:
             link.close()
             raise ValueError(f"--record {request.record}: {error.strerror or error}") from None
         _say(out, f"sitl: recording to {request.record}")
+    ended = 0
     try:
-        link.accept()
-        _say(out, "sitl: PX4 connected")
-        ended = _loop(request, world, link, controls, out, recorder)
+        if _accept(link, stop):
+            _say(out, "sitl: PX4 connected")
+            ended = _loop(request, world, link, controls, out, recorder, stop)
+        else:
+            _say(out, f"sitl: {stop.name} before PX4 connected; run ended")
     finally:
         link.close()
         if recorder is not None:
             recorder.close()
-    _say(out, f"sitl: stats {link.stats.line()}")
+        _say(out, f"sitl: stats {link.stats.line()}")
     return ended
+
+
+def _accept(link: Px4Link, stop: StopFlag) -> bool:
+    """Wait for PX4 to connect until a signal; True when connected."""
+    while not link.accept(STOP_CHECK_S):
+        if stop:
+            return False
+    return True
 
 
 def _loop(
@@ -179,8 +222,9 @@ def _loop(
     controls: Controls,
     out: IO[str],
     recorder: "TlogRecorder | None" = None,
+    stop: StopFlag | None = None,
 ) -> int:
-    """Step, send, pace, wait; returns the exit status.
+    """Step, send, pace, wait until the end (or ``stop`` is set); returns the exit status.
 
     With a recorder, each step's controls, the truth at its rate and the world's
     events go to the tlog; the controls flown are then float32-rounded (as PX4 sent
@@ -190,6 +234,7 @@ def _loop(
     """
     if recorder is not None:
         controls = controls.float32()
+    stop = stop if stop is not None else StopFlag()
     latch = SensorLatch()
     simulation = world.simulation
     dt_s = world.config.simulation.dt_s
@@ -207,7 +252,7 @@ def _loop(
     pacer.start(world.time_s)
     steps = 0
     try:
-        while simulation.time_s < end_s:
+        while simulation.time_s < end_s and stop.signal is None:
             readings = world.step(controls)
             steps += 1
             if recorder is not None:
@@ -248,6 +293,8 @@ def _loop(
                     if stats.rejected_controls == 1:
                         _say(out, f"sitl: t = {now_s:.3f} s: {error}; previous controls held")
     except Px4DisconnectedError as why:
+        if isinstance(why, Px4SendTimeoutError):
+            _say(sys.stderr, f"sitl: warning: t = {world.time_s:.3f} s: {why}; disconnected")
         _say(out, f"sitl: PX4 disconnected at t = {world.time_s:.3f} s ({why}); run ended")
         _report(world, controls, steps, out)
         return 0
@@ -255,7 +302,10 @@ def _loop(
         _say(out, f"sitl: error: {error}")
         _report(world, controls, steps, out)
         return EXIT_DEPARTED
-    _say(out, f"sitl: duration reached at t = {world.time_s:.3f} s")
+    if stop:
+        _say(out, f"sitl: {stop.name} at t = {world.time_s:.3f} s; run ended")
+    else:
+        _say(out, f"sitl: duration reached at t = {world.time_s:.3f} s")
     _report(world, controls, steps, out)
     return 0
 

@@ -8,6 +8,7 @@ import itertools
 import math
 import os
 import re
+import signal
 import socket
 import subprocess
 import sys
@@ -15,6 +16,7 @@ from pathlib import Path
 
 import pytest
 from px4_peer import PtyStream, Px4Peer
+from tlog_end import recorded_until_s
 
 from bridge.px4.hil_messages import UNKNOWN_U16, HilSensorFields, SensorLatch, hil_gps, hil_sensor
 from bridge.px4.run import FlyRequest, build_world, speed_factor
@@ -62,8 +64,13 @@ class Sim:
         self.port = int(match.group(1))
 
     def finish(self) -> tuple[int, str]:
+        status, out, err = self.finish_apart()
+        return status, out + err
+
+    def finish_apart(self) -> tuple[int, str, str]:
+        """Wait for the end: status, stdout, stderr."""
         out, err = self.proc.communicate(timeout=PROCESS_TIMEOUT_S)
-        return self.proc.returncode, out + err
+        return self.proc.returncode, out, err
 
     def kill(self) -> None:
         if self.proc.poll() is None:
@@ -179,6 +186,96 @@ def test_disconnect_ends_the_run_cleanly(sim_factory):
     status, output = sim.finish()
     assert status == 0, output
     assert "PX4 disconnected" in output and "run ended" in output
+
+
+def test_a_peer_that_stops_reading_is_disconnected_within_the_send_timeout(sim_factory):
+    # At --speed max, once PX4 has answered (disarmed: no lockstep wait) the simulator
+    # sends as fast as it steps; a peer that stops reading fills the kernel's buffers
+    # in a second or two, then the send timeout (1 s) disconnects it. (A blocking send
+    # without one froze the simulator for ever: this test then timed out.)
+    sim = sim_factory("--speed", "max")
+    peer = Px4Peer(sim.port, armed=False)
+    peer.start()
+    peer.run(sensors=5)  # then never read again, the connection left open
+    try:
+        status, out, err = sim.finish_apart()
+    finally:
+        peer.close()
+    assert status == 0, out + err
+    assert "sitl: warning:" in err and "send timeout" in err, err
+    assert "PX4 disconnected" in out and "run ended" in out
+    assert stats(out)["send_timeouts"] == 1
+
+
+def test_the_link_drops_a_client_that_does_not_drain_within_its_send_timeout():
+    from bridge.px4.hil_messages import hil_sensor_values
+    from bridge.px4.link import Px4DisconnectedError, Px4Link, Px4SendTimeoutError
+
+    link = Px4Link("127.0.0.1", 0, send_timeout_s=0.2)
+    client = socket.socket()
+    client.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)  # (fills sooner)
+    try:
+        client.connect(("127.0.0.1", link.port))
+        assert link.accept(PROCESS_TIMEOUT_S)
+        latch = SensorLatch()
+        latch.update([AccelReading(0.004, (0.0, 0.0, -9.81))])
+        sent = 0
+        with pytest.raises(Px4SendTimeoutError, match="send timeout"):
+            while sent < 10_000_000:  # (a bound: the buffers take a few hundred kB)
+                link.send_hil_sensor(hil_sensor_values(0.004, latch))
+                link.flush()
+                sent += 1
+        assert not link.connected and link.stats.send_timeouts == 1
+        with pytest.raises(Px4DisconnectedError):
+            link.poll()
+    finally:
+        client.close()
+        link.close()
+
+
+def _serve_until_closed(peer: Px4Peer) -> None:
+    while peer.pump():
+        pass
+
+
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT], ids=["SIGTERM", "SIGINT"])
+def test_a_signal_ends_the_run_with_its_stats_and_the_whole_recording(
+    sim_factory, tmp_path, signum
+):
+    # PX4 flies in lockstep at real time; the simulator is signalled after 2 s: it
+    # stops after the step, closes the link, flushes the tlog and prints its stats
+    # (exit 0). The recording reads to the end and reaches the last sensor PX4 saw
+    # before the signal (the issue's allowance: 0.5 s lost at most). Before, SIGTERM
+    # killed it with no stats and the buffered seconds of the tlog lost, and Ctrl-C
+    # was a traceback.
+    record = tmp_path / "px4.tlog"
+    sim = sim_factory("--speed", "1", "--record", str(record), "--lockstep-timeout", "5")
+    peer = Px4Peer(sim.port, armed=True)
+    peer.start()
+    peer.run(sensors=500)
+    seen_s = peer.log.sensor_time_usec[-1] / 1e6
+    sim.proc.send_signal(signum)
+    _serve_until_closed(peer)
+    peer.close()
+    status, out, err = sim.finish_apart()
+    assert status == 0, out + err
+    assert "Traceback" not in err, err
+    assert "run ended" in out
+    assert stats(out)["hil_sensor_sent"] >= 500
+    assert recorded_until_s(record) >= seen_s - 0.5
+
+
+def test_a_signal_before_px4_connects_ends_the_run_with_its_stats(sim_factory, tmp_path):
+    record = tmp_path / "nobody.tlog"
+    sim = sim_factory("--record", str(record))
+    assert sim.proc.stdout is not None
+    while "recording to" not in sim.proc.stdout.readline():
+        pass
+    sim.proc.send_signal(signal.SIGTERM)
+    status, out, err = sim.finish_apart()
+    assert status == 0, out + err
+    assert "SIGTERM before PX4 connected" in out
+    assert stats(out)["hil_sensor_sent"] == 0
 
 
 def test_a_second_connection_is_refused(sim_factory):
