@@ -14,8 +14,10 @@ the flight is the same either way, bit for bit (sitl.autopilot.flight.loop.Fligh
 
 With a mission it ends when the mission is over (bridge.run.summary's end states),
 at --duration, at a crash, or at Ctrl-C / SIGTERM; without one it serves ground
-stations until a signal (or --duration). Services are closed in a ``finally``, so
-a recording is flushed however the run ends. Controls are rounded to float32
+stations until a signal (or --duration). A signal stops the flight after the step
+(bridge.run.stop: the handlers are in place from the start to the printed summary; a
+second Ctrl-C stops at once, exit 130). Services are closed in a ``finally``, so a
+recording is flushed however the run ends. Controls are rounded to float32
 before they are flown: MAVLink carries float32, and a recorded flight then
 replays exactly.
 
