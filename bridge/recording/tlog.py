@@ -81,8 +81,8 @@ class TlogWriter:
         """One record: ``frame`` (one whole MAVLink frame) stamped ``time_us`` [us since epoch]."""
         if self._file is None:
             raise ValueError(f"{self.path}: the tlog is closed")
-        self._file.write(TIMESTAMP.pack(time_us))
-        self._file.write(frame)
+        # one call: a signal between two writes would leave half a record
+        self._file.write(TIMESTAMP.pack(time_us) + frame)
         self.records += 1
         self.bytes_written += TIMESTAMP.size + len(frame)
 
