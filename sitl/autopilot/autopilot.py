@@ -47,7 +47,6 @@ from sitl.autopilot.control.attitude import (
 )
 from sitl.autopilot.control.guidance import GuidanceOutput
 from sitl.autopilot.control.landing import LandingState, LandPhase, landing_step, start_landing
-from sitl.autopilot.control.limits import clip
 from sitl.autopilot.control.takeoff import (
     TakeoffPhase,
     TakeoffState,
@@ -71,6 +70,7 @@ from sitl.autopilot.mission.executor import (
 from sitl.autopilot.params import AutopilotParams
 from sitl.constants import STANDARD_GRAVITY_MPS2
 from sitl.geodesy import LocalFrame
+from sitl.limits import clip_python as clip
 from sitl.model.state import Controls
 
 # A start counts as on the ground below this wheel height [m] (and below the rotate

@@ -15,6 +15,7 @@ import numpy as np
 from sitl import frames
 from sitl.compile.jit import kernel
 from sitl.environment.conditions import Environment
+from sitl.limits import clip
 from sitl.model import contact, dynamics, gear, integrators, navigator
 from sitl.model.layout import (
     A_GEAR_BLOCK,
@@ -132,7 +133,7 @@ def clip_controls(u: np.ndarray) -> np.ndarray:
     clipped = np.empty(N_CONTROLS)
     for i in range(N_CONTROLS):
         low = 0.0 if i in (U_THROTTLE, U_BRAKE) else -1.0
-        clipped[i] = min(max(u[i], low), 1.0)
+        clipped[i] = clip(u[i], low, 1.0)
     return clipped
 
 

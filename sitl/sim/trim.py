@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sitl.environment.conditions import Environment
+from sitl.limits import clip_python as clip
 from sitl.model import dynamics
 from sitl.model.layout import (
     N_CONTROLS,
@@ -93,7 +94,7 @@ def steady_shaft_speed_radps(x: np.ndarray, u: np.ndarray, a: np.ndarray, e: np.
     if not propulsion.has_shaft(a):
         return 0.0
     x = x.copy()
-    x[X_POWER_SETTING] = min(max(u[U_THROTTLE], 0.0), 1.0)
+    x[X_POWER_SETTING] = clip(u[U_THROTTLE], 0.0, 1.0)
 
     def rate(omega: float) -> float:
         x[X_PROP_SPEED] = omega
@@ -131,7 +132,7 @@ def steady_engine(
     """
     x = state.to_array()
     u = controls.to_array()
-    setting = min(max(controls.throttle, 0.0), 1.0)
+    setting = clip(controls.throttle, 0.0, 1.0)
     speed = steady_shaft_speed_radps(x, u, aircraft.pack(options), environment.pack())
     return dataclasses.replace(state, prop_speed_radps=speed, power_setting=setting)
 

@@ -47,11 +47,12 @@ from sitl.autopilot.control.law_params import (
     P_YAW_DAMPER_KD,
     law_params,
 )
-from sitl.autopilot.control.limits import clip, integrate
+from sitl.autopilot.control.limits import integrate
 from sitl.autopilot.estimator import Estimate
 from sitl.autopilot.params import AutopilotParams
 from sitl.compile.jit import kernel
 from sitl.constants import STANDARD_GRAVITY_MPS2
+from sitl.limits import clip
 from sitl.model.state import Controls
 
 # Below this airspeed [m/s] the loops use it instead (1/V terms stay finite on the ground).

@@ -43,6 +43,7 @@ from sitl.autopilot.control.tecs import TecsOutput, TecsState, tecs_step
 from sitl.autopilot.estimator import Estimate
 from sitl.autopilot.mission.executor import NavPosition
 from sitl.autopilot.params import AutopilotParams
+from sitl.limits import clip_python as clip
 from sitl.model.state import Controls
 
 # Flare pitch law: rad of pitch per m/s of sink-rate error, and per m of it integrated.
@@ -201,7 +202,7 @@ def landing_step(
     )
     bank = bank_for_lateral_accel_rad(guide.lateral_accel_mps2, estimate, p)
     if height < LOW_BANK_FLARE_HEIGHTS * p.land_flare_height_m:
-        bank = min(max(bank, -p.land_max_bank_rad), p.land_max_bank_rad)
+        bank = clip(bank, -p.land_max_bank_rad, p.land_max_bank_rad)
 
     if state.phase is LandPhase.APPROACH:
         alt_cmd = glide_path_alt_rel_m(state, position.ne, p)
@@ -228,7 +229,7 @@ def landing_step(
     error = vd - sink_dem  # + sinking faster than asked: pitch up
     integrator = state.flare_integrator_rad + FLARE_PITCH_KI_RAD_PER_M * error * dt_s
     pitch_cmd = state.flare_pitch_base_rad + FLARE_PITCH_KP_RAD_PER_MPS * error + integrator
-    pitch_cmd = min(max(pitch_cmd, 0.0), p.land_flare_pitch_max_rad)
+    pitch_cmd = clip(pitch_cmd, 0.0, p.land_flare_pitch_max_rad)
     if pitch_cmd in (0.0, p.land_flare_pitch_max_rad):
         integrator = state.flare_integrator_rad  # anti-windup
     state = state._replace(flare_integrator_rad=integrator)

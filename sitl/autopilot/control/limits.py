@@ -1,18 +1,11 @@
-"""Saturation, written once: the clip and the anti-windup integrator of the control laws.
+"""The anti-windup integrator of the control laws, written once.
 
-Both are kernels, so the compiled laws call them (and numba inlines them) and Python
-calls them too. ``clip`` compares and selects, it does no arithmetic: a NaN passes
-through, and a value equal to a limit keeps its own sign of zero.
+A kernel, so the compiled laws call it (and numba inlines it) and Python calls it
+too. The clip it ends with is sitl's one clip (``sitl.limits.clip``).
 """
 
 from sitl.compile.jit import kernel
-
-
-@kernel
-def clip(value: float, low: float, high: float) -> float:
-    """``value`` limited to [low, high] (``low`` below it, then ``high`` above it)."""
-    value = low if value < low else value
-    return high if value > high else value
+from sitl.limits import clip
 
 
 @kernel

@@ -36,6 +36,7 @@ from sitl.autopilot.control.guidance import Vector2
 from sitl.autopilot.estimator import Estimate
 from sitl.autopilot.mission.executor import TAKEOFF_ALT_TOLERANCE_M, NavPosition
 from sitl.autopilot.params import AutopilotParams
+from sitl.limits import clip_python as clip
 from sitl.model.state import Controls
 
 # Far end [m] of the runway line given to L1 (a line, not a leg that ends).
@@ -98,7 +99,7 @@ def ground_steering_rudder(
     heading_cmd = line.heading_rad - math.atan2(cross, params.ground_lookahead_m)
     error = wrap_pi(heading_cmd - estimate.heading_rad)
     raw = params.ground_steer_kp * error - params.ground_steer_kd * estimate.rates_body_radps[2]
-    return min(max(raw, -1.0), 1.0)
+    return clip(raw, -1.0, 1.0)
 
 
 class TakeoffPhase(Enum):
@@ -227,7 +228,7 @@ def takeoff_step(
         target_pitch = min(target_pitch, GROUND_PITCH_MAX_RAD)
     step = p.takeoff_pitch_rate_radps * dt_s
     previous = state.pitch_cmd_rad if state.rotated_at_s != now else estimate.pitch_rad
-    pitch_cmd = min(max(target_pitch, previous - step), previous + step)
+    pitch_cmd = clip(target_pitch, previous - step, previous + step)
     vn, ve, _ = estimate.velocity_ned_mps
     guide = guidance.l1_leg(
         position.ne,
@@ -239,7 +240,7 @@ def takeoff_step(
         estimate.heading_rad,
     )
     bank = bank_for_lateral_accel_rad(guide.lateral_accel_mps2, estimate, p)
-    bank = min(max(bank, -p.takeoff_max_bank_rad), p.takeoff_max_bank_rad)
+    bank = clip(bank, -p.takeoff_max_bank_rad, p.takeoff_max_bank_rad)
     if on_wheels:
         bank = 0.0
     controls, attitude = attitude_step(bank, pitch_cmd, p.throttle_max, estimate, attitude, p, dt_s)

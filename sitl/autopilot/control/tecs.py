@@ -48,11 +48,12 @@ from sitl.autopilot.control.law_params import (
     P_TURN_THROTTLE_FF,
     law_params,
 )
-from sitl.autopilot.control.limits import clip, integrate
+from sitl.autopilot.control.limits import integrate
 from sitl.autopilot.estimator import Estimate
 from sitl.autopilot.params import AutopilotParams
 from sitl.compile.jit import kernel
 from sitl.constants import STANDARD_GRAVITY_MPS2
+from sitl.limits import clip
 from sitl.model.state import Controls
 
 _controls = frozen.constructor(Controls)  # (aileron, elevator, rudder, throttle), brake 0

@@ -6,7 +6,8 @@ the attitude filter (``attitude``, Mahony), the GPS-compensated gravity
 (``air_data``: pressure altitude, airspeeds, wind), the tuning (``config``) and the
 small vector kernels (``geometry``). May import ``sitl.sensors`` (the readings),
 ``sitl.model.truth`` and ``sitl.model.navigator`` (gravity), ``sitl.environment``,
-``sitl.frames``, ``sitl.geodesy``, ``sitl.constants`` and ``sitl.compile``.
+``sitl.frames``, ``sitl.geodesy``, ``sitl.limits``, ``sitl.constants`` and
+``sitl.compile``.
 """
 
 from sitl.autopilot.estimator.config import EstimatorConfig

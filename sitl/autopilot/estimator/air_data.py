@@ -6,6 +6,8 @@ the wind (NE) and the air velocity's direction in the body, learnt while the GPS
 there, give the air velocity that dead reckoning flies on without it.
 """
 
+import math
+
 from sitl import frames
 from sitl.autopilot.estimator.geometry import Quaternion, Vector
 from sitl.compile.jit import kernel
@@ -18,6 +20,7 @@ from sitl.constants import (
     STANDARD_GRAVITY_MPS2,
 )
 from sitl.environment import atmosphere
+from sitl.limits import clip
 
 
 @kernel
@@ -87,7 +90,7 @@ def airspeeds(
     Negative pressures read as zero; the true airspeed in the barometer's air (T [K],
     p [Pa]) when there is one (``has_baro``), else the calibrated.
     """
-    impact = 0.0 if differential_pa < 0.0 else differential_pa  # max(dp, 0.0), to the bit
+    impact = clip(differential_pa, 0.0, math.inf)
     cas = atmosphere.calibrated_airspeed_mps(impact)
     if not has_baro:
         return cas, cas

@@ -27,6 +27,7 @@ from typing import Any, Self
 import numpy as np
 
 from sitl.compile.jit import kernel
+from sitl.limits import clip
 from sitl.model.layout import A_ENGINE_BLOCK, ENGINE_BLOCK_SIZE
 from sitl.model.powerplant.engine import ENGINE_SLOTS, ENGINE_SLOTS_START
 from sitl.profile.schema import AircraftProfileError, ScalarSection, number, parse_number
@@ -231,7 +232,7 @@ def thrust_torque(
     tip_speed = math.pi * revs * d
     mach = math.sqrt(tip_speed * tip_speed + airspeed_mps * airspeed_mps) / sound_mps
     onset = a[base + P_MACH_ONSET]
-    ramp = min(max((mach - onset) / (a[base + P_MACH_FULL] - onset), 0.0), 1.0)
+    ramp = clip((mach - onset) / (a[base + P_MACH_FULL] - onset), 0.0, 1.0)
     ct *= 1.0 + ramp * (a[base + P_MACH_THRUST_FACTOR] - 1.0)
     cp *= 1.0 + ramp * (a[base + P_MACH_POWER_FACTOR] - 1.0)
     q = rho * revs * revs * d**4

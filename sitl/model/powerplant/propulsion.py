@@ -32,6 +32,7 @@ import numpy as np
 from sitl.compile.jit import kernel
 from sitl.constants import ISA_SEA_LEVEL_DENSITY_KGPM3
 from sitl.environment import atmosphere
+from sitl.limits import clip
 from sitl.model import layout
 from sitl.model.layout import (
     A_ENGINE_BLOCK,
@@ -199,7 +200,7 @@ def shaft_loads(
     """Thrust [N], engine torque, propeller torque [N m] and s' [1/s] of the shaft model."""
     temperature, pressure, _ = atmosphere.air(int(e[E_ATMOSPHERE]), x[X_ALT])
     total_pressure = pressure + 0.5 * rho * airspeed_mps * airspeed_mps
-    setting = min(max(x[X_POWER_SETTING], 0.0), 1.0)
+    setting = clip(x[X_POWER_SETTING], 0.0, 1.0)
     omega = x[X_PROP_SPEED]
     q_engine = engine.brake_torque_nm(
         a, setting, omega, pressure, total_pressure, temperature, e[E_ENGINE_FAILED] != 0.0
@@ -207,7 +208,7 @@ def shaft_loads(
     thrust, q_propeller = propeller.thrust_torque(
         a, omega, airspeed_mps, rho, atmosphere.speed_of_sound_mps(temperature)
     )
-    throttle = min(max(u[U_THROTTLE], 0.0), 1.0)
+    throttle = clip(u[U_THROTTLE], 0.0, 1.0)
     return thrust, q_engine, q_propeller, engine.power_setting_rate(a, throttle, x[X_POWER_SETTING])
 
 

@@ -1,6 +1,6 @@
 """The autopilot's loops have the right signs, numbers, limits and anti-windup.
 
-sitl.autopilot.control: the clip and the integrator (limits), the inner loops
+sitl.autopilot.control: the anti-windup integrator (limits), the inner loops
 (attitude), TECS (tecs) and the params array the laws read (law_params).
 """
 
@@ -14,7 +14,7 @@ from sitl.autopilot.control import attitude as control
 from sitl.autopilot.control import tecs as energy
 from sitl.autopilot.control.attitude import AttitudeState
 from sitl.autopilot.control.law_params import LAW_PARAMS, law_params
-from sitl.autopilot.control.limits import clip, integrate
+from sitl.autopilot.control.limits import integrate
 from sitl.autopilot.control.tecs import TecsState
 from sitl.autopilot.estimator import Estimate
 from sitl.autopilot.params import BOOK_C172_PARAMS, C172_PARAMS, AutopilotParams, params_for
@@ -170,22 +170,6 @@ def test_params_per_profile_and_validation():
     with pytest.raises(ValueError, match="airspeeds"):
         replace(C172_PARAMS, cruise_airspeed_mps=30.0)
     assert isinstance(C172_PARAMS, AutopilotParams)
-
-
-def same_bits(a: float, b: float) -> bool:
-    """Equal as IEEE doubles: the same value and sign of zero, or both NaN."""
-    if math.isnan(a) or math.isnan(b):
-        return math.isnan(a) and math.isnan(b)
-    return a == b and math.copysign(1.0, a) == math.copysign(1.0, b)
-
-
-def test_clip_limits_passes_nan_and_keeps_the_sign_of_zero():
-    assert clip(2.0, -1.0, 1.0) == 1.0 and clip(-2.0, -1.0, 1.0) == -1.0
-    assert clip(0.25, -1.0, 1.0) == 0.25 and clip(5.0, 0.0, math.inf) == 5.0
-    assert math.isnan(clip(math.nan, -1.0, 1.0))
-    assert same_bits(clip(-0.0, 0.0, 1.0), -0.0)  # equal to the limit: not replaced
-    assert same_bits(clip(0.0, -1.0, -0.0), 0.0)
-    assert clip(1.0, 2.0, 0.5) == 0.5  # crossed limits: the upper one wins
 
 
 def test_integrate_adds_clips_and_does_not_wind_up():
