@@ -31,6 +31,7 @@ from typing import Any, ClassVar, Self
 
 import numpy as np
 
+from sitl.limits import clip_python as clip
 from sitl.model.state import Controls
 from sitl.profile.schema import AircraftProfileError
 
@@ -157,10 +158,6 @@ def _channel(where: str, entry: Any) -> Channel:
     return Channel(index, function, float(scale), is_reversed)
 
 
-def _clip(value: float, low: float) -> float:
-    return min(1.0, max(low, value))
-
-
 def controls_from_channels(
     actuator_map: ActuatorMap, channels: Sequence[float], brake: float = 0.0
 ) -> Controls:
@@ -186,11 +183,11 @@ def controls_from_channels(
     ailerons = [values[k] for k in (f.AILERON_LEFT, f.AILERON_RIGHT) if k in values]
     aileron = sum(ailerons) / len(ailerons) if ailerons else 0.0
     return Controls(
-        aileron=_clip(aileron, -1.0),
-        elevator=_clip(values.get(f.ELEVATOR, 0.0), -1.0),
-        rudder=_clip(values.get(f.RUDDER, 0.0), -1.0),
-        throttle=_clip(values.get(f.THROTTLE, 0.0), 0.0),
-        brake=_clip(brake, 0.0),
+        aileron=clip(aileron, -1.0, 1.0),
+        elevator=clip(values.get(f.ELEVATOR, 0.0), -1.0, 1.0),
+        rudder=clip(values.get(f.RUDDER, 0.0), -1.0, 1.0),
+        throttle=clip(values.get(f.THROTTLE, 0.0), 0.0, 1.0),
+        brake=clip(brake, 0.0, 1.0),
     )
 
 
@@ -251,18 +248,12 @@ class ChannelMixer:
         rudder = got[k] * self._rudder_gain if k != _NONE else 0.0
         k = self._throttle
         throttle = got[k] * self._throttle_gain if k != _NONE else 0.0
-        # _clip inline, the same comparisons as min(1.0, max(low, value)) (signs of zero too)
-        aileron = aileron if aileron > -1.0 else -1.0
-        elevator = elevator if elevator > -1.0 else -1.0
-        rudder = rudder if rudder > -1.0 else -1.0
-        throttle = throttle if throttle > 0.0 else 0.0
-        brake = brake if brake > 0.0 else 0.0
         return Controls(
-            aileron if aileron < 1.0 else 1.0,
-            elevator if elevator < 1.0 else 1.0,
-            rudder if rudder < 1.0 else 1.0,
-            throttle if throttle < 1.0 else 1.0,
-            brake if brake < 1.0 else 1.0,
+            clip(aileron, -1.0, 1.0),
+            clip(elevator, -1.0, 1.0),
+            clip(rudder, -1.0, 1.0),
+            clip(throttle, 0.0, 1.0),
+            clip(brake, 0.0, 1.0),
         )
 
 
@@ -288,5 +279,5 @@ def channels_from_controls(actuator_map: ActuatorMap, controls: Controls) -> lis
         value = wanted.get(channel.function)
         if value is None or channel.gain == 0.0:
             continue
-        channels[channel.index] = _clip(value / channel.gain, -1.0)
+        channels[channel.index] = clip(value / channel.gain, -1.0, 1.0)
     return channels

@@ -85,3 +85,18 @@ def test_lists_and_short_sequences_as_the_function():
     for channels in ([0.1] * 16, [0.4] * 6, (0.2,) * 7, [], [1, 0, 0, 0, 1, 0, 0, 1]):
         expected = controls_from_channels(ActuatorMap(), channels)
         assert _bits(mixer(channels)) == _bits(expected)
+
+
+def test_controls_are_clipped_with_the_one_clip():
+    # surfaces to [-1, 1], throttle and brake to [0, 1]; a zero keeps its sign and a
+    # NaN brake stays NaN (the physics step refuses it) instead of reading as released
+    actuator_map = ActuatorMap((Channel(0, F.ELEVATOR), Channel(1, F.THROTTLE, 1.0, True)))
+    channels = (3.0, 0.0) + (0.0,) * 14
+    for mix in (
+        ChannelMixer(actuator_map),
+        lambda c, b: controls_from_channels(actuator_map, c, b),
+    ):
+        c = mix(channels, 2.0)
+        assert (c.elevator, c.throttle, c.brake) == (1.0, 0.0, 1.0)
+        assert math.copysign(1.0, c.throttle) == -1.0  # reversed: -0.0, as clip keeps it
+        assert math.isnan(mix(channels, math.nan).brake)
