@@ -18,14 +18,14 @@ ground, NED [m/s]. A lateral acceleration is + to the right; the cross-track err
 is + when the aircraft is right of the leg; a loiter direction is +1 clockwise
 (right turns), -1 counter-clockwise.
 
-``l1_leg`` and ``l1_loiter`` run at the navigation rate: they are written flat (the
-vector helpers and clips inlined, ``x = low if x < low else x`` being ``max(x, low)``
-to the bit), expression for expression the arithmetic of the helpers, so that the
-results are the same bits.
+``l1_leg`` and ``l1_loiter`` run at the navigation rate, written with the vector
+helpers below and sitl's one clip (``sitl.limits``, as Python).
 """
 
 import math
 from typing import NamedTuple
+
+from sitl.limits import clip_python as clip
 
 Vector2 = tuple[float, float]
 
@@ -44,8 +44,10 @@ MIN_CENTRIPETAL_RADIUS_FRACTION = 0.5
 _MAX_NU_RAD = math.pi / 2.0
 _MIN_NU_RAD = -math.pi / 2.0
 _TWO_PI = 2.0 * math.pi
-# A named tuple built from a tuple of all its fields, at half the cost of calling the class.
-_new_tuple = tuple.__new__
+# A leg shorter than this [m] has no direction to track: it is flown to its end.
+MIN_LEG_LENGTH_M = 1e-3
+# Lower bound of L1 [m] in the track's sin(eta) = -cross / L1 (no division by zero).
+MIN_L1_M = 0.1
 
 
 class GuidanceOutput(NamedTuple):
@@ -112,48 +114,38 @@ def l1_leg(
     damping: float,
     heading_rad: float = 0.0,
 ) -> GuidanceOutput:
-    """L1 on the leg from ``start_ne`` to ``end_ne`` [m] (AP_L1_Control::update_waypoint)."""
-    vn, ve = velocity_ne
-    speed = math.hypot(vn, ve)
-    if speed < MIN_GROUND_SPEED_MPS:  # (_ground_velocity)
-        vn = MIN_GROUND_SPEED_MPS * math.cos(heading_rad)
-        ve = MIN_GROUND_SPEED_MPS * math.sin(heading_rad)
-        speed = MIN_GROUND_SPEED_MPS
-    # l1_distance_m (speed is at least MIN_GROUND_SPEED_MPS here, or NaN: max is a no-op)
-    l1 = damping * period_s * speed / math.pi
-    pn, pe = position_ne
-    sn, se = start_ne
-    en, ee = end_ne
-    leg_n, leg_e = en - sn, ee - se
-    leg_length = math.hypot(leg_n, leg_e)
-    from_n, from_e = pn - sn, pe - se
-    to_end_offset = (pn - en, pe - ee)
-    distance_to_end = math.hypot(*to_end_offset)
-    if leg_length < 1e-3:  # a degenerate leg: fly to its end
-        nu = _to_point_nu(to_end_offset, (vn, ve))
-        phase, cross, along = "to-end", 0.0, 0.0
+    """L1 on the leg from ``start_ne`` to ``end_ne`` [m] (AP_L1_Control::update_waypoint).
+
+    On the leg: eta = asin(-cross / L1) (at most 45 deg) plus the angle from the
+    ground velocity to the leg. Far behind the start, or past the end, it flies
+    straight at that point; a leg shorter than a millimetre is flown to its end.
+    """
+    velocity, speed = _ground_velocity(velocity_ne, heading_rad)
+    l1 = l1_distance_m(speed, period_s, damping)
+    leg = (end_ne[0] - start_ne[0], end_ne[1] - start_ne[1])
+    leg_length = math.hypot(*leg)
+    from_start = (position_ne[0] - start_ne[0], position_ne[1] - start_ne[1])
+    to_end = (position_ne[0] - end_ne[0], position_ne[1] - end_ne[1])
+    if leg_length < MIN_LEG_LENGTH_M:
+        nu, phase, cross, along = _to_point_nu(to_end, velocity), "to-end", 0.0, 0.0
     else:
-        dn, de = leg_n / leg_length, leg_e / leg_length
-        along = from_n * dn + from_e * de
-        cross = dn * from_e - de * from_n  # + right of the leg
-        start_distance = math.hypot(from_n, from_e)
+        direction = (leg[0] / leg_length, leg[1] / leg_length)
+        along, cross = _dot(from_start, direction), _cross(direction, from_start)
+        start_distance = math.hypot(*from_start)
         if (
             start_distance > l1
-            and along / (1.0 if start_distance < 1.0 else start_distance) < BEHIND_START_COSINE
+            and along / clip(start_distance, 1.0, math.inf) < BEHIND_START_COSINE
         ):
-            nu, phase = _to_point_nu((from_n, from_e), (vn, ve)), "to-start"
+            nu, phase = _to_point_nu(from_start, velocity), "to-start"
         elif along > leg_length + speed * PAST_END_TIME_S:
-            nu, phase = _to_point_nu(to_end_offset, (vn, ve)), "to-end"
+            nu, phase = _to_point_nu(to_end, velocity), "to-end"
         else:
-            nu2 = math.atan2(vn * de - ve * dn, vn * dn + ve * de)
-            sine_nu1 = -cross / (0.1 if l1 < 0.1 else l1)
-            sine_nu1 = -MAX_SINE_NU1 if sine_nu1 < -MAX_SINE_NU1 else sine_nu1
-            sine_nu1 = MAX_SINE_NU1 if sine_nu1 > MAX_SINE_NU1 else sine_nu1
+            nu2 = math.atan2(_cross(velocity, direction), _dot(velocity, direction))
+            sine_nu1 = clip(-cross / clip(l1, MIN_L1_M, math.inf), -MAX_SINE_NU1, MAX_SINE_NU1)
             nu, phase = math.asin(sine_nu1) + nu2, "track"
-    nu = _MIN_NU_RAD if nu < _MIN_NU_RAD else nu
-    nu = _MAX_NU_RAD if nu > _MAX_NU_RAD else nu
-    accel = 4.0 * damping * damping * speed * speed / l1 * math.sin(nu)  # l1_gain
-    return _new_tuple(GuidanceOutput, (accel, cross, distance_to_end, along, nu, phase))
+    nu = clip(nu, _MIN_NU_RAD, _MAX_NU_RAD)
+    accel = l1_gain(damping) * speed * speed / l1 * math.sin(nu)
+    return GuidanceOutput(accel, cross, math.hypot(*to_end), along, nu, phase)
 
 
 def l1_loiter(
@@ -166,49 +158,31 @@ def l1_loiter(
     damping: float,
     heading_rad: float = 0.0,
 ) -> GuidanceOutput:
-    """L1 circle following (AP_L1_Control::update_loiter): capture, then the circle."""
-    vn, ve = velocity_ne
-    speed = math.hypot(vn, ve)
-    if speed < MIN_GROUND_SPEED_MPS:  # (_ground_velocity)
-        vn = MIN_GROUND_SPEED_MPS * math.cos(heading_rad)
-        ve = MIN_GROUND_SPEED_MPS * math.sin(heading_rad)
-        speed = MIN_GROUND_SPEED_MPS
-    l1 = damping * period_s * speed / math.pi  # l1_distance_m (see l1_leg)
-    k_l1 = 4.0 * damping * damping  # l1_gain
-    off_n, off_e = position_ne[0] - center_ne[0], position_ne[1] - center_ne[1]
-    distance = math.hypot(off_n, off_e)
-    if distance < 1e-6:  # (_unit with the velocity's direction as the fallback)
-        un, ue = _unit((vn, ve), (1.0, 0.0))
-    else:
-        un, ue = off_n / distance, off_e / distance
-    # capture: fly toward the centre (_to_point_nu)
-    across = un * ve - ue * vn  # + velocity to the right of the outward direction
-    radial_speed = vn * un + ve * ue  # + outward
-    nu = math.atan2(across, -radial_speed)
-    nu = _MIN_NU_RAD if nu < _MIN_NU_RAD else nu
-    nu = _MAX_NU_RAD if nu > _MAX_NU_RAD else nu
-    accel_capture = k_l1 * speed * speed / l1 * math.sin(nu)
-    # the circle: PD on the radial error, centripetal feed-forward
+    """L1 circle following (AP_L1_Control::update_loiter): capture, then the circle.
+
+    The capture flies straight at the centre; on the circle a PD law on the radial
+    error [m] (natural frequency 2 pi / period, damping zeta) plus the centripetal
+    acceleration of the ground speed round it. The capture is flown while outside
+    the circle and asking for less turn than the circle's law.
+    """
+    velocity, speed = _ground_velocity(velocity_ne, heading_rad)
+    l1 = l1_distance_m(speed, period_s, damping)
+    offset = (position_ne[0] - center_ne[0], position_ne[1] - center_ne[1])
+    distance = math.hypot(*offset)
+    outward = _unit(offset, _unit(velocity, (1.0, 0.0)))
+    nu = clip(_to_point_nu(offset, velocity), _MIN_NU_RAD, _MAX_NU_RAD)
+    accel_capture = l1_gain(damping) * speed * speed / l1 * math.sin(nu)
     omega = _TWO_PI / period_s
     kx, kv = omega * omega, 2.0 * damping * omega
+    radial_speed = _dot(velocity, outward)  # + outward
     radial_error = distance - radius_m  # + outside
     pd = radial_error * kx + radial_speed * kv
-    tangential = across * direction  # + going round the asked way
+    tangential = _cross(outward, velocity) * direction  # + going round the asked way
     if radial_speed > 0.0 and tangential < 0.0:
-        pd = 0.0 if pd < 0.0 else pd  # flying the wrong way round: do not let the PD turn us away
+        pd = clip(pd, 0.0, math.inf)  # flying the wrong way round: the PD may not turn us away
     smallest = MIN_CENTRIPETAL_RADIUS_FRACTION * radius_m
-    circle_radius = radius_m + radial_error
-    centripetal = (
-        tangential * tangential / (circle_radius if circle_radius > smallest else smallest)
-    )
+    centripetal = tangential * tangential / max(smallest, radius_m + radial_error)
     accel_circle = direction * (pd + centripetal)
-    # capture while outside the circle and asking for less turn than the circle would
     if radial_error > 0.0 and direction * accel_capture < direction * accel_circle:
-        return _new_tuple(
-            GuidanceOutput, (accel_capture, radial_error, distance, 0.0, nu, "capture")
-        )
-    return _new_tuple(GuidanceOutput, (accel_circle, radial_error, distance, 0.0, nu, "circle"))
-
-
-def _clip(value: float, low: float, high: float) -> float:
-    return min(max(value, low), high)
+        return GuidanceOutput(accel_capture, radial_error, distance, 0.0, nu, "capture")
+    return GuidanceOutput(accel_circle, radial_error, distance, 0.0, nu, "circle")

@@ -1,7 +1,6 @@
 """L1 guidance on known geometry (Park, Deyst & How 2004; AP_L1_Control's form)."""
 
 import math
-import random
 
 import pytest
 
@@ -70,91 +69,63 @@ def test_far_from_the_circle_it_flies_to_it():
     assert right.lateral_accel_mps2 > 0.0
 
 
-# --- the flat (inlined) L1 steps against their readable form, bit for bit
+def test_on_the_leg_the_l1_angle_is_limited_to_45_degrees():
+    # 1 km right of the leg, far beyond L1: sin(eta1) clipped to sqrt(1/2)
+    out = l1_leg((500.0, 1000.0), (V, 0.0), (0.0, 0.0), (4000.0, 0.0), PERIOD_S, DAMPING)
+    assert out.phase == "track"
+    assert out.nu_rad == pytest.approx(-math.pi / 4.0, rel=1e-12)
+    assert out.lateral_accel_mps2 == pytest.approx(-K * V * V / L1 * math.sqrt(0.5), rel=1e-12)
 
 
-def same_bits(a: float, b: float) -> bool:
-    """Equal as IEEE doubles (value and sign of zero), or both NaN."""
-    if math.isnan(a) or math.isnan(b):
-        return math.isnan(a) and math.isnan(b)
-    return a == b and math.copysign(1.0, a) == math.copysign(1.0, b)
+def test_past_the_end_and_a_degenerate_leg_fly_to_the_end():
+    # more than PAST_END_TIME_S of ground speed beyond the end, flying on: turn back
+    beyond = 4000.0 + V * g.PAST_END_TIME_S + 10.0
+    out = l1_leg((beyond, 0.0), (V, 0.0), (0.0, 0.0), (4000.0, 0.0), PERIOD_S, DAMPING)
+    assert out.phase == "to-end" and out.distance_to_target_m == pytest.approx(beyond - 4000.0)
+    assert abs(out.nu_rad) == pytest.approx(math.pi / 2.0)  # eta saturated at 90 deg
+    # a leg shorter than MIN_LEG_LENGTH_M: straight at its end, 100 m east, flying north
+    end = (0.0, 100.0)
+    out = l1_leg((0.0, 0.0), (V, 0.0), end, end, PERIOD_S, DAMPING)
+    assert out.phase == "to-end" and out.cross_track_m == 0.0 and out.along_track_m == 0.0
+    assert out.nu_rad == pytest.approx(math.pi / 2.0)  # the end is 90 deg right
+    assert out.lateral_accel_mps2 == pytest.approx(K * V * V / L1)
 
 
-def reference_leg(position, velocity_ne, start, end, period, damping, heading):
-    """l1_leg written with the vector helpers and _clip: (accel, cross, dist, along, nu, phase)."""
-    velocity, speed = g._ground_velocity(velocity_ne, heading)
-    l1 = l1_distance_m(speed, period, damping)
-    leg = (end[0] - start[0], end[1] - start[1])
-    leg_length = math.hypot(*leg)
-    from_start = (position[0] - start[0], position[1] - start[1])
-    to_end = (position[0] - end[0], position[1] - end[1])
-    if leg_length < 1e-3:
-        nu, phase, cross, along = g._to_point_nu(to_end, velocity), "to-end", 0.0, 0.0
-    else:
-        direction = (leg[0] / leg_length, leg[1] / leg_length)
-        along, cross = g._dot(from_start, direction), g._cross(direction, from_start)
-        start_distance = math.hypot(*from_start)
-        if start_distance > l1 and along / max(start_distance, 1.0) < g.BEHIND_START_COSINE:
-            nu, phase = g._to_point_nu(from_start, velocity), "to-start"
-        elif along > leg_length + speed * g.PAST_END_TIME_S:
-            nu, phase = g._to_point_nu(to_end, velocity), "to-end"
-        else:
-            nu2 = math.atan2(g._cross(velocity, direction), g._dot(velocity, direction))
-            sine = g._clip(-cross / max(l1, 0.1), -g.MAX_SINE_NU1, g.MAX_SINE_NU1)
-            nu, phase = math.asin(sine) + nu2, "track"
-    nu = g._clip(nu, -math.pi / 2.0, math.pi / 2.0)
-    accel = l1_gain(damping) * speed * speed / l1 * math.sin(nu)
-    return accel, cross, math.hypot(*to_end), along, nu, phase
+def test_standing_still_the_heading_gives_the_direction():
+    # no ground speed: MIN_GROUND_SPEED_MPS along the heading (east), the leg north
+    out = l1_leg((0.0, 0.0), (0.0, 0.0), (0.0, 0.0), (4000.0, 0.0), PERIOD_S, DAMPING, math.pi / 2)
+    speed = g.MIN_GROUND_SPEED_MPS
+    l1 = l1_distance_m(speed, PERIOD_S, DAMPING)
+    assert out.nu_rad == pytest.approx(-math.pi / 2.0)  # the leg is 90 deg left
+    assert out.lateral_accel_mps2 == pytest.approx(-K * speed * speed / l1)
 
 
-def reference_loiter(position, velocity_ne, center, radius, direction, period, damping, heading):
-    """l1_loiter written with the vector helpers and _clip."""
-    velocity, speed = g._ground_velocity(velocity_ne, heading)
-    l1 = l1_distance_m(speed, period, damping)
-    offset = (position[0] - center[0], position[1] - center[1])
-    distance = math.hypot(*offset)
-    unit = g._unit(offset, g._unit(velocity, (1.0, 0.0)))
-    nu = g._clip(g._to_point_nu(offset, velocity), -math.pi / 2.0, math.pi / 2.0)
-    capture = l1_gain(damping) * speed * speed / l1 * math.sin(nu)
-    omega = 2.0 * math.pi / period
-    radial_speed, radial_error = g._dot(velocity, unit), distance - radius
-    kx, kv = omega * omega, 2.0 * damping * omega
-    pd = radial_error * kx + radial_speed * kv
-    tangential = g._cross(unit, velocity) * direction
-    if radial_speed > 0.0 and tangential < 0.0:
-        pd = max(pd, 0.0)
-    centripetal = tangential * tangential / max(0.5 * radius, radius + radial_error)
-    circle = direction * (pd + centripetal)
-    if radial_error > 0.0 and direction * capture < direction * circle:
-        return capture, radial_error, distance, 0.0, nu, "capture"
-    return circle, radial_error, distance, 0.0, nu, "circle"
+def test_a_nan_position_gives_a_nan_demand_not_a_number():
+    out = l1_leg((math.nan, 0.0), (V, 0.0), (0.0, 0.0), (4000.0, 0.0), PERIOD_S, DAMPING)
+    assert math.isnan(out.lateral_accel_mps2)
 
 
-def test_l1_leg_and_loiter_are_their_readable_forms_bit_for_bit():
-    rng = random.Random(3)
-    special = (math.nan, -0.0, 0.0, 0.05, 1e-4)
+def test_inside_the_circle_the_pd_pushes_out_and_the_centripetal_is_floored():
+    # 100 m inside a clockwise 500 m circle, tangent (east, north of the centre)
+    out = l1_loiter((400.0, 0.0), (0.0, V), (0.0, 0.0), 500.0, 1, PERIOD_S, DAMPING)
+    omega = 2.0 * math.pi / PERIOD_S
+    assert out.phase == "circle" and out.cross_track_m == pytest.approx(-100.0)
+    assert out.lateral_accel_mps2 == pytest.approx(-100.0 * omega * omega + V * V / 400.0)
+    # nearly at the centre: the centripetal term uses half the radius, not the distance
+    near = l1_loiter((10.0, 0.0), (0.0, V), (0.0, 0.0), 500.0, 1, PERIOD_S, DAMPING)
+    pd = -490.0 * omega * omega
+    assert near.lateral_accel_mps2 == pytest.approx(pd + V * V / 250.0)
 
-    def pick(scale):
-        return special[rng.randrange(len(special))] if rng.random() < 0.1 else rng.gauss(0, scale)
 
-    phases = set()
-    for k in range(600):
-        position, velocity = (pick(3000.0), pick(3000.0)), (pick(40.0), pick(40.0))
-        start = (pick(2000.0), pick(2000.0))
-        end = start if k % 17 == 0 else (pick(5000.0), pick(5000.0))  # some degenerate
-        heading, radius, direction = pick(2.0), abs(pick(600.0)) + 50.0, 1 if k % 2 else -1
-        got = l1_leg(position, velocity, start, end, PERIOD_S, DAMPING, heading)
-        want = reference_leg(position, velocity, start, end, PERIOD_S, DAMPING, heading)
-        assert got.phase == want[5] and all(map(same_bits, got[:5], want[:5])), (k, got, want)
-        phases.add(got.phase)
-        if k % 3 == 0:  # near the circle: the circle's law, not the capture
-            bearing = rng.uniform(-math.pi, math.pi)
-            near = radius + pick(30.0)
-            position = (start[0] + near * math.cos(bearing), start[1] + near * math.sin(bearing))
-        got = l1_loiter(position, velocity, start, radius, direction, PERIOD_S, DAMPING, heading)
-        want = reference_loiter(
-            position, velocity, start, radius, direction, PERIOD_S, DAMPING, heading
-        )
-        assert got.phase == want[5] and all(map(same_bits, got[:5], want[:5])), (k, got, want)
-        phases.add(got.phase)
-    assert phases == {"track", "to-start", "to-end", "capture", "circle"}
+def test_flying_the_wrong_way_round_outward_the_pd_does_not_turn_away():
+    # 50 m inside a clockwise circle, north of the centre, flying west and outward:
+    # the PD (inward, a left turn) is clipped at 0, the centripetal term turns right
+    velocity = (5.0, -V)
+    out = l1_loiter((450.0, 0.0), velocity, (0.0, 0.0), 500.0, 1, PERIOD_S, DAMPING)
+    assert out.phase == "circle"
+    assert out.lateral_accel_mps2 == pytest.approx(V * V / 450.0, rel=1e-12)
+    # the same going round the asked way (east): the PD acts
+    right_way = l1_loiter((450.0, 0.0), (5.0, V), (0.0, 0.0), 500.0, 1, PERIOD_S, DAMPING)
+    omega = 2.0 * math.pi / PERIOD_S
+    pd = -50.0 * omega * omega + 5.0 * 2.0 * DAMPING * omega
+    assert right_way.lateral_accel_mps2 == pytest.approx(pd + V * V / 450.0, rel=1e-12)
