@@ -132,16 +132,13 @@ def l1_leg(
         direction = (leg[0] / leg_length, leg[1] / leg_length)
         along, cross = _dot(from_start, direction), _cross(direction, from_start)
         start_distance = math.hypot(*from_start)
-        if (
-            start_distance > l1
-            and along / clip(start_distance, 1.0, math.inf) < BEHIND_START_COSINE
-        ):
+        if start_distance > l1 and along / max(start_distance, 1.0) < BEHIND_START_COSINE:
             nu, phase = _to_point_nu(from_start, velocity), "to-start"
         elif along > leg_length + speed * PAST_END_TIME_S:
             nu, phase = _to_point_nu(to_end, velocity), "to-end"
         else:
             nu2 = math.atan2(_cross(velocity, direction), _dot(velocity, direction))
-            sine_nu1 = clip(-cross / clip(l1, MIN_L1_M, math.inf), -MAX_SINE_NU1, MAX_SINE_NU1)
+            sine_nu1 = clip(-cross / max(l1, MIN_L1_M), -MAX_SINE_NU1, MAX_SINE_NU1)
             nu, phase = math.asin(sine_nu1) + nu2, "track"
     nu = clip(nu, _MIN_NU_RAD, _MAX_NU_RAD)
     accel = l1_gain(damping) * speed * speed / l1 * math.sin(nu)
@@ -179,7 +176,7 @@ def l1_loiter(
     pd = radial_error * kx + radial_speed * kv
     tangential = _cross(outward, velocity) * direction  # + going round the asked way
     if radial_speed > 0.0 and tangential < 0.0:
-        pd = clip(pd, 0.0, math.inf)  # flying the wrong way round: the PD may not turn us away
+        pd = max(pd, 0.0)  # flying the wrong way round: the PD may not turn us away
     smallest = MIN_CENTRIPETAL_RADIUS_FRACTION * radius_m
     centripetal = tangential * tangential / max(smallest, radius_m + radial_error)
     accel_circle = direction * (pd + centripetal)
