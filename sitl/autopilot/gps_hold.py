@@ -19,10 +19,10 @@ about a second; measured.)
 import math
 
 from sitl.autopilot.control.attitude import MIN_CONTROL_AIRSPEED_MPS
-from sitl.autopilot.control.limits import clip
 from sitl.autopilot.control.takeoff import wrap_pi
 from sitl.autopilot.estimator import Estimate
 from sitl.constants import STANDARD_GRAVITY_MPS2
+from sitl.limits import clip_python as clip
 
 # The heading error is turned out over this time [s], at a turn rate within a
 # standard-rate turn's 3 deg/s (the bank limit: takeoff_max_bank_rad).

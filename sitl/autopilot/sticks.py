@@ -8,10 +8,10 @@ demand (to ``max_bank_rad``) and the pitch stick a pitch demand (to
 """
 
 from sitl.autopilot.control.attitude import AttitudeState, attitude_step
-from sitl.autopilot.control.limits import clip
 from sitl.autopilot.estimator import Estimate
 from sitl.autopilot.modes import Mode, PilotInput
 from sitl.autopilot.params import AutopilotParams
+from sitl.limits import clip_python as clip
 from sitl.model.state import Controls
 
 
