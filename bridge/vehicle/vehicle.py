@@ -13,6 +13,12 @@ once) it reads what arrived on its endpoints, answers it, and sends what is due:
   MISSION_CURRENT as the mission goes on, HOME_POSITION when home moves
   (bridge.vehicle.reports).
 
+A rate of R Hz is R per simulated second and at most R per wall second (the smaller
+schedule, bridge.vehicle.streams): at real time nothing is held back; at ``--speed
+max`` a station gets what it asked for per wall second, not hundreds of times more.
+Events, command acks and the mission and parameter protocols' replies are never
+held back.
+
 Commands (COMMAND_LONG and COMMAND_INT, bridge.vehicle.commands) are answered with a
 COMMAND_ACK addressed to the sender, on the link it came from; unknown ones with
 MAV_RESULT_UNSUPPORTED. The other messages: bridge.vehicle.inbound. Missions:
@@ -24,7 +30,8 @@ With ``signing`` (bridge.mavlink.signing) every frame out is signed and only sig
 frames (and RADIO_STATUS) are accepted; the rest are counted and dropped.
 
 ``frame_sink(frame, outgoing)`` gets every frame in (False) and out (True), for the
-tlog recorder. Pacing belongs to the runner; this never blocks.
+tlog recorder. Pacing the simulation belongs to the runner; this never blocks.
+``clock`` is the wall clock [s] the streams are held to (``time.monotonic``).
 """
 
 import math
@@ -48,8 +55,11 @@ from bridge.vehicle.reports import Reports
 from bridge.vehicle.streams import (
     DEFAULT_RATES_HZ,
     HEARTBEAT_S,
+    LOOK_KEY,
+    LOOK_WALL_S,
     TICK_S,
     PeerStreams,
+    WallGate,
     interval_for,
 )
 from sitl.autopilot.autopilot import Mode
@@ -103,10 +113,12 @@ class MavlinkVehicle:
         identity: str = "ardupilot",
         frame_sink: Callable[[bytes, bool], None] | None = None,
         signing: SigningConfig | None = None,
+        clock: Callable[[], float] = time.monotonic,
     ) -> None:
         """Open the endpoints (pymavlink-style URLs); ValueError/OSError naming a bad one.
 
         ``signing``: sign every frame and accept only signed ones (bridge.mavlink.signing).
+        ``clock``: the wall clock [s] that holds the streams (module docstring).
         """
         if not 1 <= sysid <= 254:
             raise ValueError(f"sysid {sysid}: must be 1..254")
@@ -120,6 +132,7 @@ class MavlinkVehicle:
         self.endpoints: list[Endpoint] = open_endpoints(list(endpoints), sysid, compid, self.signer)
         self.stats = VehicleStats()
         self.peer_states: dict[Peer, PeerStreams] = {}
+        self.clock = clock
         self.loop: FlightLoop | None = None
         self.missions = MissionProtocol(
             MissionHost(
@@ -142,6 +155,9 @@ class MavlinkVehicle:
         self._next_tick_s = -math.inf
         self._heartbeat_due_s = 0.0
         self._beat_wall_s = 0.0  # (slower than real time: still 1 Hz of wall time at least)
+        # faster than real time: looks at the links and heartbeats held to their rates
+        # per wall second (bridge.vehicle.streams)
+        self._gate = WallGate()
         self._sent_state: tuple[Mode, bool] | None = None
         self._last_gps: GpsReading | None = None
         self._items_adopted: Sequence[MissionItem] | None = None
@@ -158,6 +174,9 @@ class MavlinkVehicle:
         now = loop.time_s
         if now < self._next_tick_s and not loop.ended:  # (ended: simulated time stands still)
             return
+        wall = self.clock()
+        if not self._gate.allow(LOOK_KEY, LOOK_WALL_S, wall):  # faster than LOOKS_WALL_HZ
+            return
         self._next_tick_s = now + TICK_S
         if self.loop is not loop:
             self._start(loop)
@@ -171,7 +190,7 @@ class MavlinkVehicle:
         assert self.params is not None
         self.params.poll()
         self.reports.events(loop)
-        self._send_due(loop, now)
+        self._send_due(loop, now, wall)
 
     def close(self) -> None:
         """Close every socket (once)."""
@@ -243,12 +262,16 @@ class MavlinkVehicle:
         ap = loop.autopilot
         return telemetry.heartbeat(self.identity, ap.mode, ap.armed, telemetry.system_status(loop))
 
-    def _send_due(self, loop: FlightLoop, now: float) -> None:
-        """Heartbeat, mission progress and the streams due at ``now`` [s]."""
+    def _send_due(self, loop: FlightLoop, now: float, wall: float) -> None:
+        """Heartbeat, mission progress and the streams due now (``wall``: wall clock [s])."""
         ap = loop.autopilot
         state = (ap.mode, ap.armed)
-        wall = time.monotonic()
-        if state != self._sent_state or now >= self._heartbeat_due_s or wall >= self._beat_wall_s:
+        changed = state != self._sent_state
+        periodic = wall >= self._beat_wall_s or (
+            now >= self._heartbeat_due_s
+            and self._gate.allow(M.MAVLINK_MSG_ID_HEARTBEAT, HEARTBEAT_S, wall)
+        )
+        if changed or periodic:
             self._sent_state = state
             self._heartbeat_due_s = now + HEARTBEAT_S
             self._beat_wall_s = wall + HEARTBEAT_S
@@ -263,7 +286,7 @@ class MavlinkVehicle:
             if not peer_state.greeted:  # a new peer: a heartbeat now, not within a second
                 peer_state.greeted = True
                 self.reply(peer, self._heartbeat(loop), record=False)
-            for msg_id in peer_state.due(now):
+            for msg_id in peer_state.due(now, wall):
                 fresh = msg_id not in cache
                 if fresh:
                     cache[msg_id] = self.build(msg_id, loop)

@@ -197,7 +197,9 @@ def test_qgc_connect_sequence_then_arming_in_auto_starts_the_mission(runway):
 
 
 def test_telemetry_rates_and_their_changes():
-    with VehicleHarness(speed=4.0) as harness:
+    # at real time: a rate is per simulated second and at most per wall second
+    # (bridge.vehicle.streams), so at 4x the rates per simulated second are a quarter
+    with VehicleHarness(speed=1.0) as harness:
         gcs = Gcs(harness.port)
         seen = gcs.collect("ATTITUDE", 0.5)  # (let the defaults settle)
         rates = measure_rates(gcs, 4.0)
