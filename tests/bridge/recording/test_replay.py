@@ -307,7 +307,8 @@ def test_sitl_fly_record_replays_exactly(tmp_path, capsys):
     assert status != 2, capsys.readouterr()
     recording = load_recording(path)
     assert len(recording.controls) == 2500
-    assert recording.message_counts["HEARTBEAT"] >= 10  # the vehicle's, at 1 Hz
+    # the vehicle's: 1 Hz, of wall time at --speed max (bridge.vehicle.streams)
+    assert recording.message_counts["HEARTBEAT"] >= 1
     assert recording.vehicle_frames and recording.missions
     faults = [e for e in recording.events if e["kind"] == "fault"]
     assert [(f["name"], f["value"], f["scheduled"]) for f in faults] == [
