@@ -26,9 +26,12 @@ pacer re-anchors when behind by more than bridge.run.pacer.MAX_LAG_S and sleeps 
 ahead by more than its MIN_SLEEP_S), so at real time it never holds a frame back, and
 a paced run's catch-up after a short stall is not thinned either.
 
-Only the periodic streams are paced. Events (STATUSTEXT, MISSION_ITEM_REACHED,
-MISSION_CURRENT and HOME_POSITION on change, the heartbeat on a change), command
-acks and the mission and parameter protocols' replies are always sent at once.
+The periodic heartbeat is held the same way (1 Hz of wall time at most faster than
+real time, and at least slower), and the looks at the links (every ``TICK_S``
+simulated) to ``LOOKS_WALL_HZ`` a wall second. Only the periodic messages are
+thinned: events (STATUSTEXT, MISSION_ITEM_REACHED, MISSION_CURRENT and HOME_POSITION
+on a change, the heartbeat on a mode or arm change), command acks and the mission
+and parameter protocols' replies all go out at the next look.
 """
 
 import math
