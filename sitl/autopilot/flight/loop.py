@@ -17,16 +17,18 @@ a mean over the interval; slower sensors give a reading when one is due.
 
 Until the estimator has a GPS home and has settled (``settle_s``) the start
 controls are held (an air start, trimmed). Every ``record_every`` physics steps one
-row of truth, estimate, demands and controls goes into ``FlightResult.log``
-(the C_* columns of ``sitl.autopilot.flight.log``); the summary (``FlightSummary``,
-``sitl.autopilot.flight.summary``) is measured from that log. The same seed gives
+row of truth, estimate, demands and controls goes into the loop's ``history``
+(the C_* columns of ``sitl.autopilot.flight.log``; sitl.autopilot.flight.history):
+the summary (``FlightSummary``, ``sitl.autopilot.flight.summary``) is measured from
+every row as it comes, and only the last ``keep_rows`` rows stay in memory (a loop
+may run until Ctrl-C); ``fly_mission``, whose caller sets the duration, keeps the
+whole flight's rows in ``FlightResult.log``. The same seed gives
 the same flight, bit for bit: nothing here reads a clock except the wall time it
 reports.
 """
 
 import math
 import time
-from array import array
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 
@@ -34,9 +36,10 @@ import numpy as np
 
 from sitl.autopilot.autopilot import Autopilot, AutopilotEvent, Mode
 from sitl.autopilot.estimator import Estimate, Estimator, EstimatorConfig
-from sitl.autopilot.flight.log import C_T, LOG_COLUMNS, log_row
+from sitl.autopilot.flight.history import DEFAULT_KEEP_ROWS, FlightHistory, RowSink
+from sitl.autopilot.flight.log import C_T, log_row
 from sitl.autopilot.flight.start import default_home, default_start_controls
-from sitl.autopilot.flight.summary import FlightSummary, summarize
+from sitl.autopilot.flight.summary import FlightSummary
 from sitl.autopilot.mission.executor import MissionItem
 from sitl.autopilot.params import AutopilotParams, params_for
 from sitl.geodesy import LocalFrame
@@ -53,7 +56,11 @@ DEFAULT_SETTLE_S = 1.0
 
 @dataclass
 class FlightResult:
-    """A flown mission: the autopilot, the world, the log (C_* columns) and figures."""
+    """A flown mission: the autopilot, the world, the log (C_* columns) and figures.
+
+    ``log``: the rows the loop kept (``fly_mission``: all of them); ``summary``: of
+    every row.
+    """
 
     autopilot: Autopilot
     world: World
@@ -146,8 +153,13 @@ class FlightLoop:
         mode: Mode = Mode.AUTO,
         float32_controls: bool = False,
         sample_every_step: bool = False,
+        keep_rows: int = DEFAULT_KEEP_ROWS,
+        log_sink: RowSink | None = None,
     ) -> None:
         """See ``fly_mission`` for the arguments.
+
+        ``keep_rows``: the log rows kept in memory (the last ones; ``log()``);
+        ``log_sink(block)`` gets every row (FlightHistory), e.g. NpyLogWriter.write.
 
         ``float32_controls``: fly the controls rounded to float32, as they would come
         over MAVLink (a recorded flight then replays exactly). The loop rate is read
@@ -186,7 +198,7 @@ class FlightLoop:
         self.readings: list[Reading] = []
         self._home_ll = (self.home.lat_deg, self.home.lon_deg)
         self.estimate: Estimate = Estimate.from_truth(self.truth, self._home_ll)
-        self._log = array("d")  # the rows, flat (8 bytes a number; C_* columns a row)
+        self.history = FlightHistory(keep_rows, log_sink)
 
     @property
     def time_s(self) -> float:
@@ -267,7 +279,7 @@ class FlightLoop:
         if truth is None or truth.time_s != world.time_s:
             truth = simulation.truth()
         active = self.active
-        self._log.fromlist(  # (a list's floats: twice as fast as extend)
+        self.history.append(
             log_row(
                 truth.time_s,
                 active,
@@ -281,23 +293,25 @@ class FlightLoop:
         )
 
     def log(self) -> np.ndarray:
-        """The log so far: one row (C_* columns) per ``record_every`` steps."""
-        return np.frombuffer(self._log).copy().reshape(-1, LOG_COLUMNS)
+        """The kept log rows (C_* columns; one per ``record_every`` steps).
+
+        The last ``keep_rows`` rows or a few more (FlightHistory).
+        """
+        return self.history.rows()
 
     def summary(self) -> FlightSummary:
-        """The figures of the flight so far."""
-        return summarize(self.log(), self.autopilot.events, crashed=self.error is not None)
+        """The figures of the flight so far (every row)."""
+        return self.history.summary(self.autopilot.events, crashed=self.error is not None)
 
     def result(self, wall_s: float = math.nan) -> FlightResult:
         """The flight so far as a FlightResult (``wall_s``: the runner's wall time [s])."""
-        log = self.log()
         return FlightResult(
             autopilot=self.autopilot,
             world=self.world,
-            log=log,
+            log=self.log(),
             events=self.autopilot.events,
             world_events=self.world.events,
-            summary=summarize(log, self.autopilot.events, crashed=self.error is not None),
+            summary=self.summary(),
             wall_s=wall_s,
             steps=self.steps,
             error=self.error,
@@ -331,6 +345,9 @@ def fly_mission(
     throttle and elevator). ``progress(time_s)`` is called every simulated second.
     ``record_every``: one log row per so many steps (10: 25 Hz at 250 Hz).
     A crash or a non-finite state ends the flight early (``FlightResult.error``).
+    ``FlightResult.log`` holds every row of the flight (``duration_s`` bounds it:
+    8 bytes x LOG_COLUMNS per row; a long flight that needs no rows reads the loop's
+    summary instead).
     ``sample_every_step``: the sensors are read at every physics step (World.step,
     the IMU at its configured rate) and the estimator takes every reading, the
     autopilot still at its loop rate: what the autopilot sees over the PX4 HIL link
@@ -349,6 +366,7 @@ def fly_mission(
         settle_s=settle_s,
         mode=mode,
         sample_every_step=sample_every_step,
+        keep_rows=_rows_in(duration_s, world_config.simulation.dt_s, record_every),
     )
     n_steps = round(duration_s / loop.dt_s)
     steps_per_s = max(1, round(1.0 / loop.dt_s))
@@ -361,3 +379,8 @@ def fly_mission(
         if not loop.step_update(min(n_steps, next_progress) - loop.steps):
             break
     return loop.result(wall_s=time.perf_counter() - start_wall)
+
+
+def _rows_in(duration_s: float, dt_s: float, record_every: int) -> int:
+    """Log rows of a flight of ``duration_s`` [s] (one per ``record_every`` steps of ``dt_s``)."""
+    return round(duration_s / dt_s) // record_every + 1
