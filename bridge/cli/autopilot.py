@@ -19,6 +19,7 @@ no data for the idle timeout: exit 1.
 """
 
 import argparse
+import contextlib
 import math
 import sys
 from pathlib import Path
@@ -51,7 +52,9 @@ def register(commands: Any) -> None:
         help="hold the start controls this long [s simulated] while the estimator settles",
     )
     ap.add_argument("--summary", type=Path, help="write the run's summary here (JSON)")
-    ap.add_argument("--log", type=Path, help="write the flight log here (.npy, C_* columns)")
+    ap.add_argument(
+        "--log", type=Path, help="stream the flight log here (.npy, C_* columns, every row)"
+    )
     ap.add_argument(
         "--connect-timeout", type=float, default=60.0, help="wait for the simulator [s]"
     )
@@ -93,6 +96,7 @@ def run(args: argparse.Namespace) -> int:
         summary_line,
         write_outputs,
     )
+    from sitl.autopilot.flight.history import NpyLogWriter
     from sitl.autopilot.mission.files import load_mission
     from sitl.autopilot.params import params_for
     from sitl.geodesy import LocalFrame
@@ -132,21 +136,29 @@ def run(args: argparse.Namespace) -> int:
         hold=hold,
         seed=args.seed,
     )
-    print_line(f"sitl autopilot: connecting to tcp:{host}:{port}", sys.stdout)
-    try:
-        with _Progress() as progress:
-            result = run_client(
-                config,
-                host,
-                port,
-                connect_timeout_s=args.connect_timeout,
-                idle_timeout_s=args.idle_timeout,
-                progress=progress.update,
-            )
-    except (ConnectError, IdleError) as error:
-        print(f"sitl autopilot: error: {error}", file=sys.stderr)
-        return EXIT_FAILED
-    write_outputs(result, args.summary, args.log)
+    with contextlib.ExitStack() as files:
+        log = None
+        if args.log is not None:  # (streamed as it comes: a long flight's log is not kept)
+            try:
+                log = files.enter_context(NpyLogWriter(args.log))
+            except OSError as error:
+                raise ValueError(f"--log: cannot write {args.log}: {error.strerror}") from None
+        print_line(f"sitl autopilot: connecting to tcp:{host}:{port}", sys.stdout)
+        try:
+            with _Progress() as progress:
+                result = run_client(
+                    config,
+                    host,
+                    port,
+                    connect_timeout_s=args.connect_timeout,
+                    idle_timeout_s=args.idle_timeout,
+                    progress=progress.update,
+                    log_sink=None if log is None else log.write,
+                )
+        except (ConnectError, IdleError) as error:
+            print(f"sitl autopilot: error: {error}", file=sys.stderr)
+            return EXIT_FAILED
+    write_outputs(result, args.summary)
     print_line(summary_line(result), sys.stdout)
     return EXIT_OK
 

@@ -62,9 +62,10 @@ from bridge.px4.hil_decode import (
 )
 from sitl.autopilot.autopilot import Autopilot, Mode
 from sitl.autopilot.estimator import Estimate, Estimator
-from sitl.autopilot.flight.log import LOG_COLUMNS, log_row
+from sitl.autopilot.flight.history import FlightHistory, RowSink
+from sitl.autopilot.flight.log import log_row
 from sitl.autopilot.flight.loop import DEFAULT_SETTLE_S
-from sitl.autopilot.flight.summary import FlightSummary, summarize
+from sitl.autopilot.flight.summary import FlightSummary
 from sitl.autopilot.mission.builders import circuit
 from sitl.autopilot.mission.executor import MissionItem
 from sitl.autopilot.params import AutopilotParams, params_for
@@ -192,9 +193,13 @@ class HilStep:
 
 
 class HilAutopilot:
-    """The recipe of one step on decoded HIL messages (no sockets; module docstring)."""
+    """The recipe of one step on decoded HIL messages (no sockets; module docstring).
 
-    def __init__(self, config: ClientConfig) -> None:
+    Its log is kept as FlightLoop's (sitl.autopilot.flight.history.FlightHistory):
+    the figures of every row, the last rows in memory, every row to ``log_sink``.
+    """
+
+    def __init__(self, config: ClientConfig, log_sink: RowSink | None = None) -> None:
         """An autopilot that has seen nothing; it is built once the home is known."""
         self.config = config
         self.params = config.params or params_for(config.aircraft.name)
@@ -214,7 +219,7 @@ class HilAutopilot:
         self.estimate: Estimate | None = None
         self._next_update_s = -math.inf  # the autopilot's next update [s, HIL time]
         self._last_update_s: float | None = None
-        self._rows: list[list[float]] = []
+        self.history = FlightHistory(sink=log_sink)
 
     def _autopilot(self, home: LocalFrame) -> Autopilot:
         mission = self.config.mission
@@ -253,7 +258,7 @@ class HilAutopilot:
             ) / rate
         if self.steps % self.config.record_every == 0:
             status = self.autopilot.status if self.active and self.autopilot else None
-            self._rows.append(
+            self.history.append(
                 log_row(
                     self.time_s,
                     self.active,
@@ -300,13 +305,13 @@ class HilAutopilot:
             self.autopilot = self._autopilot(self.home)
 
     def log(self) -> np.ndarray:
-        """The log so far (numpy array, C_* columns of sitl.autopilot.flight.loop)."""
-        return np.array(self._rows) if self._rows else np.empty((0, LOG_COLUMNS))
+        """The kept log rows (C_* columns of sitl.autopilot.flight.log): the last ones."""
+        return self.history.rows()
 
     def summary(self) -> FlightSummary:
-        """The flight's figures, measured as in-process (sitl.autopilot.flight.loop.summarize)."""
+        """The flight's figures (every row), measured as in-process (FlightLoop.summary)."""
         events = self.autopilot.events if self.autopilot is not None else []
-        return summarize(self.log(), events)
+        return self.history.summary(events)
 
 
 @dataclass
@@ -515,11 +520,15 @@ def run_client(
     connect_timeout_s: float = DEFAULT_CONNECT_TIMEOUT_S,
     idle_timeout_s: float = DEFAULT_IDLE_TIMEOUT_S,
     progress: Callable[[float], None] | None = None,
+    log_sink: RowSink | None = None,
 ) -> ClientResult:
-    """Connect, greet, answer until the simulator leaves (ConnectError, IdleError)."""
+    """Connect, greet, answer until the simulator leaves (ConnectError, IdleError).
+
+    ``log_sink`` gets every log row (HilAutopilot), the last ones before this returns.
+    """
     warm_up(config)
     sock = connect(host, port, connect_timeout_s)
-    pilot = HilAutopilot(config)
+    pilot = HilAutopilot(config, log_sink)
     client = HilClient(sock, pilot)
     start = time.perf_counter()
     try:
@@ -527,6 +536,7 @@ def run_client(
         ended = client.run(idle_timeout_s, progress)
     finally:
         sock.close()
+        pilot.history.flush()
     return ClientResult(pilot, client.stats, ended, time.perf_counter() - start, client.acks)
 
 
@@ -597,13 +607,13 @@ def summary_json(result: ClientResult) -> dict[str, Any]:
     return _finite_or_none(data)
 
 
-def write_outputs(result: ClientResult, summary_path: Path | None, log_path: Path | None) -> None:
-    """The summary as JSON and the log as .npy (C_* columns), where asked for."""
+def write_outputs(result: ClientResult, summary_path: Path | None) -> None:
+    """The summary as JSON, where asked for.
+
+    (The log streams to its file as it comes: ``run_client``'s ``log_sink``.)
+    """
     if summary_path is not None:
         summary_path.write_text(json.dumps(summary_json(result), indent=1) + "\n", encoding="utf-8")
-    if log_path is not None:
-        with open(log_path, "wb") as handle:
-            np.save(handle, result.pilot.log())
 
 
 def print_line(text: str, out: IO[str]) -> None:

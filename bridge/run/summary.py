@@ -38,9 +38,8 @@ from typing import Any
 import numpy as np
 
 from sitl.autopilot.autopilot import Mode
-from sitl.autopilot.flight.log import C_EAST, C_NORTH
 from sitl.autopilot.flight.loop import FlightLoop
-from sitl.autopilot.flight.summary import FlightSummary
+from sitl.autopilot.flight.summary import FlightFigures, FlightSummary
 from sitl.autopilot.mission.executor import (
     LOITER_ON_CIRCLE_TOLERANCE_M,
     NAV_COMMANDS,
@@ -178,12 +177,13 @@ def _finite(value: float) -> float | None:
 
 
 def distance_flown_m(log: np.ndarray) -> float:
-    """Ground distance [m] along the logged truth track (north/east of home)."""
-    ne = log[:, [C_NORTH, C_EAST]]
-    ne = ne[np.isfinite(ne).all(axis=1)]
-    if len(ne) < 2:
-        return 0.0
-    return float(np.sum(np.hypot(*np.diff(ne, axis=0).T)))
+    """Ground distance [m] along the logged truth track of ``log`` (north/east of home).
+
+    FlightFigures.distance_flown_m, as a loop's history measures it row by row.
+    """
+    figures = FlightFigures()
+    figures.add(log)
+    return figures.distance_flown_m
 
 
 @dataclass(frozen=True)
@@ -326,7 +326,7 @@ def flight_report(
         items_total=len(expected),
         items_reached=reached,
         items_missing=missing,
-        distance_flown_m=distance_flown_m(loop.log()),
+        distance_flown_m=loop.history.distance_flown_m,
         cross_track_max_m=_finite(summary.cross_track_max_m),
         cross_track_rms_m=_finite(summary.cross_track_rms_m),
         alt_error_max_m=_finite(summary.alt_error_max_m),
