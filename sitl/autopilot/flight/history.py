@@ -24,9 +24,11 @@ from sitl.autopilot.flight.summary import FlightFigures, FlightSummary
 # Rows folded into the figures (and written) at a time: 41 s at 25 Hz, 270 kB.
 FOLD_ROWS = 1024
 
-# Rows kept by default: 10 simulated minutes at 25 Hz (one row per 10 steps of 250 Hz),
-# 4 MB; a flight's own tests and the runners' reports read no further back.
-DEFAULT_KEEP_ROWS = 15_000
+# Rows kept by default: 2 simulated minutes at 25 Hz (one row per 10 steps of 250 Hz),
+# 790 kB. The runners read no rows (their reports come from the figures); the longest
+# stretch a test of a FlightLoop reads back is 87 s (tests/missions/
+# test_autopilot_failsafe.py); fly_mission keeps its whole flight.
+DEFAULT_KEEP_ROWS = 3_000
 
 RowSink = Callable[[np.ndarray], None]
 

@@ -345,9 +345,9 @@ def fly_mission(
     throttle and elevator). ``progress(time_s)`` is called every simulated second.
     ``record_every``: one log row per so many steps (10: 25 Hz at 250 Hz).
     A crash or a non-finite state ends the flight early (``FlightResult.error``).
-    ``FlightResult.log`` holds every row of the flight (``duration_s`` bounds it:
-    8 bytes x LOG_COLUMNS per row; a long flight that needs no rows reads the loop's
-    summary instead).
+    ``FlightResult.log`` holds every row of the flight (8 bytes x LOG_COLUMNS a row,
+    ``duration_s`` bounds them); a flight without an end is a FlightLoop, which keeps
+    a window of rows.
     ``sample_every_step``: the sensors are read at every physics step (World.step,
     the IMU at its configured rate) and the estimator takes every reading, the
     autopilot still at its loop rate: what the autopilot sees over the PX4 HIL link
