@@ -102,12 +102,15 @@ def _nan_max(a: float, b: float) -> float:
 
 
 class ExactSum:
-    """A running sum of floats, to within 2^-106 of the exact sum, whatever its length.
+    """A running sum of floats, kept to far better than a float's precision.
 
-    Kept as two floats (hi + lo, the value and its residual, each a correctly rounded
-    ``math.fsum``): the sum of N values does not depend on N or on how the values were
-    split among ``add`` calls, beyond that 2^-106 (``value`` rounds it once).
-    Non-finite values: the sum is inf or NaN, as float addition gives.
+    Kept as two floats, hi + lo: the correctly rounded sum (``math.fsum``) of the
+    state and the values added, and the correctly rounded residual. Each ``add`` is
+    within 2^-106 of the exact sum (relative), so that a million adds stay within
+    2^-86, far below a float's 2^-53: ``value`` is the correctly rounded sum of all
+    the values (as one ``math.fsum`` of them) whatever their number and however they
+    were split among ``add`` calls, unless the exact sum lies that close to a
+    rounding boundary. Non-finite values: inf or NaN, as float addition gives.
     """
 
     def __init__(self) -> None:

@@ -51,6 +51,7 @@ from sitl.autopilot.flight.summary import (
     ExactSum,
     FlightFigures,
     FlightSummary,
+    LegFigures,
     summarize,
 )
 from sitl.autopilot.mission.executor import MissionItem
@@ -96,8 +97,6 @@ def reference_summary(log: np.ndarray, events, hold_from_s: float = 1.0) -> Flig
     alt_err = held[:, C_ALT] - held[:, C_ALT_CMD]
     speed_err = held[:, C_TAS] - held[:, C_TAS_CMD]
     reached = [e for e in events if e.kind == "reached"]
-    from sitl.autopilot.flight.summary import LegFigures
-
     return FlightSummary(
         reached=tuple(int(e.seq) for e in reached if e.seq is not None),
         reached_distance_m=tuple(float(e.numbers.get("distance_m", math.nan)) for e in reached),
@@ -238,7 +237,8 @@ def test_a_history_holds_a_bounded_window_however_many_rows_it_takes():
     assert len(rows) >= DEFAULT_KEEP_ROWS  # the most recent, in order, none missing
     assert rows[-1, C_T] == (history.count - 1) * 0.04
     assert np.allclose(np.diff(rows[:, C_T]), 0.04)
-    assert history.figures.rows + history.kept - history._folded == history.count
+    history.flush()
+    assert history.figures.rows == history.count  # every row measured, once
 
 
 def test_a_history_does_not_grow_in_memory_with_the_rows():
