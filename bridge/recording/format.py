@@ -206,6 +206,6 @@ def parse_prefixed(text: str) -> tuple[str, Any] | None:
         if text.startswith(prefix):
             try:
                 return prefix, json.loads(text[len(prefix) :])
-            except json.JSONDecodeError as error:
-                raise RecordedConfigError(f"{prefix.strip()} text is not JSON: {error}") from None
+            except (ValueError, RecursionError) as error:  # (nesting too deep, digits)
+                raise RecordedConfigError(f"{prefix.strip()} text is not JSON: {error!r}") from None
     return None

@@ -116,8 +116,20 @@ class Recording:
         return world_config_from_json(self.config, aircraft)
 
     def injected_faults(self) -> list[ScheduledFault]:
-        """The faults injected while flying (not in the config's schedule), in time order."""
-        faults = [f for f in map(injected_fault, self.events) if f is not None]
+        """The faults injected while flying (not in the config's schedule), in time order.
+
+        RecordedConfigError for a fault event that names no fault the simulator has.
+        """
+        faults = []
+        for event in self.events:
+            try:
+                fault = injected_fault(event)
+            except (KeyError, TypeError, ValueError) as error:
+                raise RecordedConfigError(
+                    f"{self.path}: {EVENT_PREFIX.strip()} {event!r} is no fault: {error!r}"
+                ) from None
+            if fault is not None:
+                faults.append(fault)
         return sorted(faults, key=lambda f: f.time_s)
 
     def waypoints(self) -> list[tuple[int, float, float, float]]:
@@ -214,12 +226,14 @@ def load_recording(path: str | Path) -> Recording:
             parsed = parse_prefixed(text) if from_sim else None
             if parsed is None:
                 texts.append(((stamp - first_us) / US_PER_S, text))
-            elif parsed[0] == CONFIG_PREFIX and config is None:
-                config = parsed[1]
-            elif parsed[0] == MISSION_PREFIX:
-                missions.append(parsed[1])
-            elif parsed[0] == EVENT_PREFIX:
-                events.append(parsed[1])
+                continue
+            prefix, value = parsed[0], _checked(path, *parsed)
+            if prefix == CONFIG_PREFIX and config is None:
+                config = value
+            elif prefix == MISSION_PREFIX:
+                missions.append(value)
+            elif prefix == EVENT_PREFIX:
+                events.append(value)
         elif from_sim and kind == "HIL_STATE_QUATERNION":
             hsq.append(message)
         elif from_sim and kind == "LOCAL_POSITION_NED":
@@ -244,6 +258,49 @@ def load_recording(path: str | Path) -> Recording:
         first_us=first_us,
         last_us=last_us,
     )
+
+
+def _is_number(value: Any) -> bool:
+    """True for a JSON number (not a boolean)."""
+    return isinstance(value, int | float) and not isinstance(value, bool)
+
+
+def _has_numbers(value: Any, required: tuple[str, ...], optional: tuple[str, ...] = ()) -> bool:
+    """True for a JSON object with numbers at the ``required`` keys and any ``optional`` ones."""
+    return (
+        isinstance(value, dict)
+        and all(_is_number(value.get(k)) for k in required)
+        and all(_is_number(value[k]) for k in optional if k in value)
+    )
+
+
+def _checked(path: Path, prefix: str, value: Any) -> dict[str, Any]:
+    """A simulator text's JSON, of the shape the readers of a Recording use.
+
+    Every text is an object; a config's ``epoch_us`` (if any) an integer and its
+    ``environment`` an object; a mission's ``home`` and ``items`` objects with
+    numeric positions. RecordedConfigError naming the file and text otherwise.
+    """
+    name = prefix.strip()
+    if not isinstance(value, dict):
+        raise RecordedConfigError(f"{path}: {name} text is not a JSON object")
+    if prefix == CONFIG_PREFIX:
+        epoch = value.get("epoch_us", 0)
+        if not (isinstance(epoch, int) and not isinstance(epoch, bool)):
+            raise RecordedConfigError(f"{path}: {name} epoch_us {epoch!r} is not an integer")
+        if not isinstance(value.get("environment"), dict):
+            raise RecordedConfigError(f"{path}: {name} has no environment object")
+    elif prefix == MISSION_PREFIX:
+        items = value.get("items")
+        if not (
+            _has_numbers(value.get("home"), ("lat_deg", "lon_deg"), ("alt_msl_m",))
+            and isinstance(items, list)
+            and all(_has_numbers(i, ("lat_deg", "lon_deg", "alt_m")) for i in items)
+        ):
+            raise RecordedConfigError(
+                f"{path}: {name} text lacks a home or items with numeric positions"
+            )
+    return value
 
 
 def _truth(hsq: list[Any], lpn: dict[int, Any]) -> TruthSamples:

@@ -147,12 +147,18 @@ def read_messages(path: str | Path, dialect: str = DIALECT) -> Iterator[tuple[in
     """Every message of a tlog as pymavlink reads it: (us since the epoch, message).
 
     Through ``mavutil.mavlink_connection`` (the reader of mavlogdump.py and
-    MAVExplorer); frames with a bad CRC are skipped as pymavlink skips them.
+    MAVExplorer); frames with a bad CRC are skipped as pymavlink skips them. TlogError
+    when there is no such file, or when pymavlink's reader fails on it: the index it
+    builds when opening a log (``mavmmaplog``) raises AttributeError when the first
+    frame of a message type is cut short or damaged (a last record cut by a kill).
     """
     path = Path(path)
     if not path.is_file():
         raise TlogError(f"{path}: no such file")
-    log = mavutil().mavlink_connection(str(path), dialect=dialect, notimestamps=False)
+    try:
+        log = mavutil().mavlink_connection(str(path), dialect=dialect, notimestamps=False)
+    except Exception as error:  # (pymavlink's, on damaged frames: see the docstring)
+        raise TlogError(f"{path}: pymavlink's log reader fails on it: {error!r}") from None
     try:
         position = -1
         while True:
