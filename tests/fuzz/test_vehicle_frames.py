@@ -13,12 +13,18 @@ counts a handler's ValueError, TypeError, ArithmeticError: a value no check
 foresaw); and the test prints the counts of what was dropped (malformed, unknown,
 not addressed to the vehicle, unsupported commands).
 
-Bounded in the normal suite: ``FRAMES_PER_ID`` frames per id from seed 0 (a few
-seconds); ``SITL_FUZZ_EXAMPLES=N`` sends N per id from a random seed (named in the
-assertion messages; ``SITL_FUZZ_SEED`` replays it), see tests/support/fuzzing.py.
+Random frames almost never make a whole mission upload, so a second fuzzer uploads
+missions of random items (real commands, frames and positions most of the time, any
+values the rest) in the protocol's order to a vehicle in AUTO.
+
+Bounded in the normal suite: ``FRAMES_PER_ID`` frames per id and
+``MISSION_UPLOADS`` uploads from seed 0 (a few seconds); ``SITL_FUZZ_EXAMPLES=N``
+sends N per id and makes N uploads from a random seed (named in the assertion
+messages; ``SITL_FUZZ_SEED`` replays it), see tests/support/fuzzing.py.
 """
 
 import inspect
+import math
 import random
 import re
 import socket
@@ -32,8 +38,9 @@ from vehicle_harness import HOME, Gcs, VehicleHarness
 
 from bridge.mavlink.dialect import mavlink
 from bridge.vehicle import commands as vehicle_commands
-from bridge.vehicle.mission_protocol import MissionProtocol
+from bridge.vehicle.mission_protocol import GLOBAL_FRAMES, POSITION_COMMANDS, MissionProtocol
 from bridge.vehicle.vehicle import MavlinkVehicle
+from sitl.autopilot.autopilot import Mode
 from sitl.autopilot.mission.executor import Command, MissionItem
 from sitl.sim.simulation import NonFiniteStateError
 
@@ -143,4 +150,74 @@ def test_crc_correct_random_frames_of_every_handled_id_leave_the_vehicle_flying(
             raise AssertionError(f"seed {seed_}: no answer to {PING_TRIES} PINGs after the fuzz")
         gcs.wait("HEARTBEAT", timeout_s=PING_TIMEOUT_S)
         print(f"seed {seed_}: after the fuzz: {harness.loop.error or 'flying'}")
+        gcs.close()
+
+
+MISSION_UPLOADS = 24
+UPLOAD_ITEMS = 3
+PICK_RATE = 0.9  # mostly real commands, frames and positions: else all is refused
+
+
+def test_random_missions_uploaded_in_protocol_order_are_refused_or_flown_finite():
+    """Uploads of random items (real commands and frames, any values) in protocol order.
+
+    Each ends in a MISSION_ACK; an accepted mission has every position in range and
+    finite (bridge.vehicle.mission_protocol's checks), and flying it (in AUTO, from
+    the upload on) leaves the physics finite.
+    """
+    seed_ = seed()
+    rng = random.Random(seed_)
+    north, east = HOME.to_geodetic(2000.0, 0.0), HOME.to_geodetic(0.0, 2000.0)
+    lats, lons = (north[0], east[0], -90.0, 90.0), (north[1], east[1], -180.0, 180.0)
+    common = {
+        "command": one_of([int(c) for c in Command]),
+        "frame": one_of(sorted(GLOBAL_FRAMES | {mavlink.MAV_FRAME_MISSION})),
+        "current": one_of((0,)),
+        "z": one_of((300.0, 0.0, -50.0, 1e5)),  # (the out-of-range ones: the random values)
+    }
+    fuzzers = {  # positions mostly near home (else nearly every item is refused)
+        message_id("MISSION_ITEM_INT"): FrameFuzzer(
+            rng,
+            picks={
+                **common,
+                "x": one_of([round(v * 1e7) for v in lats]),
+                "y": one_of([round(v * 1e7) for v in lons]),
+            },
+            pick_rate=PICK_RATE,
+        ),
+        message_id("MISSION_ITEM"): FrameFuzzer(
+            rng, picks={**common, "x": one_of(lats), "y": one_of(lons)}, pick_rate=PICK_RATE
+        ),
+    }
+    kinds = sorted(fuzzers)
+    accepted = 0
+    with VehicleHarness(speed=4.0, mission=MISSION, mode=Mode.AUTO) as harness:
+        gcs = Gcs(harness.port)
+        gcs.wait("HEARTBEAT")
+        for _ in range(examples(MISSION_UPLOADS)):
+            kind = rng.choice(kinds)
+            gcs.mav.mission_count_send(1, 1, rng.randint(1, UPLOAD_ITEMS), 0)
+            while True:
+                reply = gcs.wait(["MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK"])
+                if reply.get_type() == "MISSION_ACK":
+                    break
+                values = fuzzers[kind].values(kind)
+                cls = mavlink.mavlink_map[kind]
+                message = cls(**dict(zip(cls.ordered_fieldnames, values, strict=False)))
+                # addressed to the vehicle, in this upload: what the protocol needs
+                message.seq, message.mission_type = reply.seq, 0
+                message.target_system, message.target_component = 1, 1
+                gcs.mav.send(message)
+            if reply.type == mavlink.MAV_MISSION_ACCEPTED:
+                accepted += 1
+                for item in harness.loop.autopilot.mission_items:
+                    if item.command in POSITION_COMMANDS:
+                        position = (item.lat_deg, item.lon_deg, item.alt_m)
+                        assert all(map(math.isfinite, position)), f"seed {seed_}: {item}"
+                        assert abs(item.lat_deg) <= 90 and abs(item.lon_deg) <= 180, item
+            assert harness.error is None, f"seed {seed_}: {harness.error!r}"
+        gcs.collect("HEARTBEAT", 2.0)  # (fly what was accepted for a while)
+        state = harness.loop.world.simulation.state_array
+        assert np.all(np.isfinite(state)), f"seed {seed_}: physics state {state}"
+        print(f"seed {seed_}: {accepted} of {examples(MISSION_UPLOADS)} random missions accepted")
         gcs.close()

@@ -99,8 +99,8 @@ class FrameFuzzer:
     """Random CRC-correct MAVLink 2 frames of dialect messages (module docstring).
 
     ``picks`` chooses some fields' values by name (``target_system``, ``command``,
-    ``param_id``...), each a function of the generator; a pick's value is used half
-    the time, random values the rest.
+    ``param_id``...), each a function of the generator; a pick's value is used with
+    probability ``pick_rate``, random values the rest.
     """
 
     def __init__(
@@ -109,12 +109,14 @@ class FrameFuzzer:
         system: int = 255,
         component: int = 190,
         picks: Mapping[str, FieldPick] | None = None,
+        pick_rate: float = 0.5,
     ) -> None:
         """Frames from ``system``/``component``, values from ``rng``."""
         self.rng = rng
         self.system = system
         self.component = component
         self.picks = dict(picks or {})
+        self.pick_rate = pick_rate
         self.seq = 0
         self._layouts: dict[int, tuple[MessageLayout, list[tuple[str, int, str]]]] = {}
 
@@ -149,13 +151,13 @@ class FrameFuzzer:
         for name, count, code in fields:
             pick = self.picks.get(name)
             if code == "s":
-                if pick is not None and rng.random() < 0.5:
+                if pick is not None and rng.random() < self.pick_rate:
                     out.append(bytes(pick(rng))[:count])
                 else:
                     out.append(rng.randbytes(rng.randint(0, count)))
                 continue
             for _ in range(count):
-                if pick is not None and count == 1 and rng.random() < 0.5:
+                if pick is not None and count == 1 and rng.random() < self.pick_rate:
                     out.append(pick(rng))
                 else:
                     out.append(self._number(code))
