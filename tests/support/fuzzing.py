@@ -90,7 +90,14 @@ FLOAT_EDGES = (
     1e7,
     -1e7,
 )
-FORMAT_TOKEN = re.compile(r"(\d*)([a-zA-Z])")
+FORMAT_TOKEN = re.compile(r"(\d*)([a-zA-Z])")  # count and struct code of one field
+# How often [0, 1] a value is an edge (FLOAT_EDGES, the integer bounds), and how
+# often a payload is cut short or runs long; the decades random floats span
+FLOAT_EDGE_RATE = 0.5
+INTEGER_EDGE_RATE = 0.4
+CUT_RATE = 0.1
+LONG_RATE = 0.05
+FLOAT_DECADES = (-3.0, 38.0)  # up to float32's largest
 
 FieldPick = Callable[[random.Random], Any]
 
@@ -135,11 +142,11 @@ class FrameFuzzer:
     def _number(self, code: str) -> Any:
         rng = self.rng
         if code in "fd":
-            if rng.random() < 0.5:
+            if rng.random() < FLOAT_EDGE_RATE:
                 return rng.choice(FLOAT_EDGES)
-            return rng.uniform(-1.0, 1.0) * 10.0 ** rng.uniform(-3.0, 38.0)
+            return rng.uniform(-1.0, 1.0) * 10.0 ** rng.uniform(*FLOAT_DECADES)
         low, high = INTEGER_BOUNDS[code]
-        if rng.random() < 0.4:
+        if rng.random() < INTEGER_EDGE_RATE:
             return rng.choice((low, high, 0, 1, min(high, 2), max(low, -1)))
         return rng.randint(low, high)
 
@@ -172,9 +179,9 @@ class FrameFuzzer:
         layout, _ = self._layout(msgid)
         packed = layout.payload.pack(*self.values(msgid))
         roll = self.rng.random()
-        if roll < 0.1:
+        if roll < CUT_RATE:
             return packed[: self.rng.randint(1, len(packed))]
-        if roll < 0.15:
+        if roll < CUT_RATE + LONG_RATE:
             room = MAX_PAYLOAD_BYTES - len(packed)
             return packed + self.rng.randbytes(self.rng.randint(0, room))
         return packed
