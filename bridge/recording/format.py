@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from sitl import json_input
 from sitl.environment.conditions import Environment
 from sitl.environment.wind import SteadyWind
 from sitl.model.state import State
@@ -205,7 +206,7 @@ def parse_prefixed(text: str) -> tuple[str, Any] | None:
     for prefix in PREFIXES:
         if text.startswith(prefix):
             try:
-                return prefix, json.loads(text[len(prefix) :])
-            except (ValueError, RecursionError) as error:  # (nesting too deep, digits)
-                raise RecordedConfigError(f"{prefix.strip()} text is not JSON: {error!r}") from None
+                return prefix, json_input.loads(text[len(prefix) :])
+            except ValueError as error:  # (json_input: nesting too deep, digits, not JSON)
+                raise RecordedConfigError(f"{prefix.strip()} text is not JSON: {error}") from None
     return None

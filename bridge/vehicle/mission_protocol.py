@@ -193,6 +193,13 @@ def check_position(item: WireItem, where: str, latlon: bool = True) -> None:
         )
 
 
+def _has_position(item: WireItem) -> bool:
+    """Whether params 5..7 are a position the executor flies to (or sets home at)."""
+    return item.command in POSITION_COMMANDS or (
+        item.command == Command.DO_SET_HOME and item.param1 != 1.0
+    )
+
+
 def check_item(item: WireItem, count: int, params: AutopilotParams | None = None) -> None:
     """Refuse an item the autopilot cannot fly (MissionRefusedError with the matching result).
 
@@ -204,9 +211,7 @@ def check_item(item: WireItem, count: int, params: AutopilotParams | None = None
         raise MissionRefusedError(
             mavlink.MAV_MISSION_UNSUPPORTED, f"{where}: command {item.command} not supported"
         )
-    has_position = item.command in POSITION_COMMANDS or (
-        item.command == Command.DO_SET_HOME and item.param1 != 1.0
-    )
+    has_position = _has_position(item)
     needs_global = has_position or item.command == Command.NAV_TAKEOFF
     allowed = GLOBAL_FRAMES if needs_global else GLOBAL_FRAMES | {FRAME_MISSION}
     if item.frame not in allowed:
@@ -243,7 +248,11 @@ def to_mission_item(item: WireItem, home: LocalFrame, offset: int) -> MissionIte
     param1 = _finite_or(item.param1)
     if item.command == Command.DO_JUMP:
         param1 -= offset
-    positioned = item.frame in GLOBAL_FRAMES
+    # params 5..7 of a command without a position are not one (read as 0, as the
+    # mission files read them): a take-off's position is optional, kept when given
+    positioned = item.frame in GLOBAL_FRAMES and (
+        _has_position(item) or item.command == Command.NAV_TAKEOFF
+    )
     return MissionItem(
         command=item.command,
         lat_deg=item.x if positioned else 0.0,

@@ -38,10 +38,10 @@ from vehicle_harness import HOME, Gcs, VehicleHarness
 
 from bridge.mavlink.dialect import mavlink
 from bridge.vehicle import commands as vehicle_commands
+from bridge.vehicle.inbound import Inbound
 from bridge.vehicle.mission_protocol import GLOBAL_FRAMES, POSITION_COMMANDS, MissionProtocol
-from bridge.vehicle.vehicle import MavlinkVehicle
-from sitl.autopilot.autopilot import Mode
 from sitl.autopilot.mission.executor import Command, MissionItem
+from sitl.autopilot.modes import Mode
 from sitl.sim.simulation import NonFiniteStateError
 
 pytestmark = pytest.mark.process  # sockets with a peer
@@ -53,9 +53,7 @@ PING_TRIES = 10
 PING_TIMEOUT_S = 3.0  # wall, per PING
 PARAMS_MESSAGES = ("PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", "PARAM_SET")
 NOT_HANDLED = ("RADIO_STATUS", "RC_CHANNELS_OVERRIDE", "SET_POSITION_TARGET_LOCAL_NED")
-HANDLED = sorted(
-    {"HEARTBEAT", *MavlinkVehicle._HANDLERS, *MissionProtocol._HANDLERS, *PARAMS_MESSAGES}
-)
+HANDLED = sorted({"HEARTBEAT", *Inbound._HANDLERS, *MissionProtocol._HANDLERS, *PARAMS_MESSAGES})
 # every MAV_CMD the vehicle's command module names, and every mission command
 COMMANDS = sorted(
     {getattr(mavlink, n) for n in re.findall(r"MAV_CMD_\w+", inspect.getsource(vehicle_commands))}

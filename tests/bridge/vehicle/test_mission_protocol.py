@@ -124,3 +124,16 @@ def test_a_guided_target_in_range_is_flown():
     assert host.acks() == [mavlink.MAV_MISSION_ACCEPTED] * 2
     assert host.targets[0] == pytest.approx((35.1, -106.1, 100.0))
     assert host.targets[1][2] == 150.0
+
+
+def test_a_command_without_a_position_keeps_none():
+    # a DO_CHANGE_SPEED sent in a global frame with x/y set: no waypoint to fly or show
+    host = Host()
+    protocol = MissionProtocol(host.host(), home_at_seq0=False, own_ids=OWN)
+    stray = item(1, int(Command.DO_CHANGE_SPEED), param1=0.0, param2=45.0, x=-198.78e7, y=5e7)
+    upload(protocol, [waypoint(0), stray, waypoint(2)])
+    assert host.acks() == [mavlink.MAV_MISSION_ACCEPTED]
+    change = host.missions[-1][1]
+    assert change.command == Command.DO_CHANGE_SPEED and change.param2 == 45.0
+    assert (change.lat_deg, change.lon_deg, change.alt_m) == (0.0, 0.0, 0.0)
+    assert host.missions[-1][0].lat_deg == pytest.approx(35.1)
