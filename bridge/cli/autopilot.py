@@ -91,11 +91,9 @@ def run(args: argparse.Namespace) -> int:
         IdleError,
         air_start_controls,
         parse_connect,
-        print_line,
         run_client,
-        summary_line,
-        write_outputs,
     )
+    from bridge.px4.client_report import print_line, summary_line, write_outputs
     from sitl.autopilot.flight.history import NpyLogWriter
     from sitl.autopilot.mission.files import load_mission
     from sitl.autopilot.params import params_for

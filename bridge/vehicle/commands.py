@@ -14,7 +14,8 @@ from typing import Any, Protocol
 
 from bridge.mavlink.dialect import mavlink
 from bridge.mavlink.endpoints import Peer
-from bridge.vehicle.mission_protocol import MAX_ALTITUDE_M, MissionProtocol
+from bridge.vehicle.mission_items import MAX_ALTITUDE_M
+from bridge.vehicle.mission_protocol import MissionProtocol
 from bridge.vehicle.modes import Identity, decode_mode
 from bridge.vehicle.telemetry import ready_to_arm
 from sitl.autopilot.flight.loop import FlightLoop

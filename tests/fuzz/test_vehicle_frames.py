@@ -39,7 +39,8 @@ from vehicle_harness import HOME, Gcs, VehicleHarness
 from bridge.mavlink.dialect import mavlink
 from bridge.vehicle import commands as vehicle_commands
 from bridge.vehicle.inbound import Inbound
-from bridge.vehicle.mission_protocol import GLOBAL_FRAMES, POSITION_COMMANDS, MissionProtocol
+from bridge.vehicle.mission_items import GLOBAL_FRAMES, POSITION_COMMANDS
+from bridge.vehicle.mission_protocol import MissionProtocol
 from sitl.autopilot.mission.executor import Command, MissionItem
 from sitl.autopilot.modes import Mode
 from sitl.sim.simulation import NonFiniteStateError

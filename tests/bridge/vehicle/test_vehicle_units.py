@@ -7,7 +7,7 @@ import pytest
 
 from bridge.mavlink.endpoints import KINDS, LISTENING_KINDS, EndpointUrl
 from bridge.mavlink.url import LinkUrl, LinkUrlError, UrlProblem, parse_link_url
-from bridge.vehicle.mission_protocol import (
+from bridge.vehicle.mission_items import (
     MissionRefusedError,
     WireItem,
     check_item,
