@@ -279,8 +279,11 @@ class Px4Link:
         deadline = math.inf
         try:
             while True:
-                with contextlib.suppress(BlockingIOError):  # (nothing fits now)
-                    view = view[conn.send(view, socket.MSG_DONTWAIT) :]
+                try:
+                    sent = conn.send(view, socket.MSG_DONTWAIT)
+                except BlockingIOError:  # (nothing fits now)
+                    sent = 0
+                view = view[sent:]
                 if not view:
                     return
                 if deadline == math.inf:
