@@ -89,6 +89,7 @@ def run(args: argparse.Namespace) -> int:
         ClientConfig,
         ConnectError,
         IdleError,
+        StalledError,
         air_start_controls,
         parse_connect,
         run_client,
@@ -153,7 +154,7 @@ def run(args: argparse.Namespace) -> int:
                     progress=progress.update,
                     log_sink=None if log is None else log.write,
                 )
-        except (ConnectError, IdleError) as error:
+        except (ConnectError, IdleError, StalledError) as error:
             print(f"sitl autopilot: error: {error}", file=sys.stderr)
             return EXIT_FAILED
     write_outputs(result, args.summary)

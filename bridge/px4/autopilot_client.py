@@ -48,7 +48,7 @@ from typing import Any
 import numpy as np
 
 from bridge.mavlink.dialect import mavlink
-from bridge.mavlink.link_parts import Counters, FrameBuffer
+from bridge.mavlink.link_parts import Counters, FrameBuffer, send_within
 from bridge.mavlink.url import LinkUrlError, UrlProblem, parse_link_url
 from bridge.px4.hil_decode import (
     HilDecodeError,
@@ -58,6 +58,7 @@ from bridge.px4.hil_decode import (
     hil_state,
     sensor_readings,
 )
+from bridge.px4.link import SEND_TIMEOUT_S
 from sitl.autopilot.autopilot import Autopilot
 from sitl.autopilot.estimator import Estimate, Estimator
 from sitl.autopilot.flight.history import FlightHistory, RowSink
@@ -104,6 +105,10 @@ EXIT_FAILED = 1
 
 class ConnectError(ConnectionError):
     """The simulator did not accept the connection in time."""
+
+
+class StalledError(ConnectionError):
+    """The simulator did not read what we sent within ``SEND_TIMEOUT_S``."""
 
 
 class IdleError(ConnectionError):
@@ -390,7 +395,11 @@ class HilClient:
         if self._sink.frames:
             data = b"".join(self._sink.frames)
             self._sink.frames.clear()
-            self.sock.sendall(data)
+            unsent = send_within(self.sock, data, SEND_TIMEOUT_S)
+            if unsent:
+                raise StalledError(
+                    f"the simulator did not read for {SEND_TIMEOUT_S:g} s ({unsent} bytes unsent)"
+                )
 
     def run(
         self,

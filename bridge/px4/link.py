@@ -37,7 +37,7 @@ from dataclasses import dataclass
 from typing import Any, Protocol
 
 from bridge.mavlink.dialect import mavlink
-from bridge.mavlink.link_parts import Counters, FrameBuffer
+from bridge.mavlink.link_parts import Counters, FrameBuffer, send_within
 from bridge.px4 import hil_codec
 from bridge.px4.hil_messages import HIL_GPS_ORDER, HIL_SENSOR_ORDER, HIL_STATE_QUATERNION_ORDER
 
@@ -266,40 +266,25 @@ class Px4Link:
     def _sendall(self, data: bytes) -> None:
         """Write all of ``data`` within ``send_timeout_s``, or disconnect PX4.
 
-        One non-blocking ``send`` takes it all when PX4 reads (the usual case: one
-        system call); what is left is written as poll() says the stream can take
-        more, until the deadline. Px4DisconnectedError when the stream broke,
+        ``send_within`` (bridge.mavlink.link_parts). Px4DisconnectedError when the stream broke,
         Px4SendTimeoutError (counted in ``send_timeouts``) when PX4 did not read in
         time.
         """
         conn = self._conn
         if conn is None:
             raise Px4DisconnectedError("not connected")
-        view = memoryview(data)
-        deadline = math.inf
         try:
-            while True:
-                try:
-                    sent = conn.send(view, socket.MSG_DONTWAIT)
-                except BlockingIOError:  # (nothing fits now)
-                    sent = 0
-                view = view[sent:]
-                if not view:
-                    return
-                if deadline == math.inf:
-                    deadline = time.monotonic() + self.send_timeout_s
-                remaining = deadline - time.monotonic()
-                if remaining <= 0.0 or not _writable(conn, remaining):
-                    break
+            unsent = send_within(conn, data, self.send_timeout_s)
         except OSError as error:
             self._drop()
             raise Px4DisconnectedError(f"send failed: {error}") from error
-        self.stats.send_timeouts += 1
-        self._drop()
-        raise Px4SendTimeoutError(
-            f"PX4 did not read for {self.send_timeout_s:g} s (send timeout, "
-            f"{len(view)} bytes unsent)"
-        )
+        if unsent:
+            self.stats.send_timeouts += 1
+            self._drop()
+            raise Px4SendTimeoutError(
+                f"PX4 did not read for {self.send_timeout_s:g} s (send timeout, "
+                f"{unsent} bytes unsent)"
+            )
 
     def _drop(self) -> None:
         if self._conn is not None:
@@ -488,11 +473,3 @@ class Px4Link:
         self.mav.command_ack_send(
             message.command, result, 0, 0, message.get_srcSystem(), message.get_srcComponent()
         )
-
-
-def _writable(stream: Stream, timeout_s: float) -> bool:
-    """Wait up to ``timeout_s`` [s] until ``stream`` can take more bytes; False: it cannot."""
-    poller = select.poll()
-    poller.register(stream.fileno(), select.POLLOUT)
-    # poll's timeout is in ms, rounded up (never a busy wait on a sub-ms remainder)
-    return bool(poller.poll(math.ceil(timeout_s * 1e3)))
