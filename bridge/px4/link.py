@@ -37,7 +37,7 @@ from dataclasses import dataclass
 from typing import Any, Protocol
 
 from bridge.mavlink.dialect import mavlink
-from bridge.mavlink.link_parts import Counters, FrameBuffer, send_within
+from bridge.mavlink.link_parts import Counters, FrameBuffer, WritableStream, send_within
 from bridge.px4 import hil_codec
 from bridge.px4.hil_messages import HIL_GPS_ORDER, HIL_SENSOR_ORDER, HIL_STATE_QUATERNION_ORDER
 
@@ -55,12 +55,8 @@ DEFAULT_BAUD = 921600  # PX4 HITL over USB (the rate is nominal on USB CDC)
 SEND_TIMEOUT_S = 1.0
 
 
-class Stream(Protocol):
-    """A connected byte stream: a TCP socket or a serial port."""
-
-    def fileno(self) -> int:
-        """The descriptor select() waits on."""
-        ...
+class Stream(WritableStream, Protocol):
+    """A connected byte stream: a TCP socket or a serial port (written as any link's)."""
 
     def recv(self, n: int) -> bytes:
         """Up to n bytes; b"" when the other end is gone."""
@@ -68,10 +64,6 @@ class Stream(Protocol):
 
     def recv_into(self, buffer: bytearray) -> int:
         """Read into ``buffer``; the byte count, 0 when the other end is gone."""
-        ...
-
-    def send(self, data: memoryview, flags: int = ...) -> int:
-        """Write what fits now (``flags`` MSG_DONTWAIT: never block); the byte count."""
         ...
 
     def close(self) -> None:
