@@ -14,6 +14,8 @@ from typing import Any
 from bridge.mavlink.dialect import mavlink
 from bridge.mavlink.units import int32
 from sitl.autopilot.mission.executor import Command, MissionItem
+from sitl.autopilot.mission.mission_file import POSITION_COMMANDS as FILE_POSITION_COMMANDS
+from sitl.autopilot.mission.mission_file import POSITION_OPTIONAL_COMMANDS
 from sitl.autopilot.params import AutopilotParams
 from sitl.geodesy import LocalFrame
 
@@ -37,17 +39,11 @@ ABSOLUTE_FRAMES = frozenset({FRAME_GLOBAL, FRAME_GLOBAL_INT})
 RELATIVE_FRAMES = frozenset({FRAME_GLOBAL_RELATIVE, FRAME_GLOBAL_RELATIVE_INT})
 GLOBAL_FRAMES = ABSOLUTE_FRAMES | RELATIVE_FRAMES
 
-# Commands the autopilot flies (sitl.autopilot.mission.executor.Command), and which have a position.
+# Commands the autopilot flies (sitl.autopilot.mission.executor.Command), and those
+# whose params 5..7 must be a position: the mission files' rule, less the take-off,
+# whose position is optional (a fixed wing climbs on its runway course).
 SUPPORTED_COMMANDS = frozenset(int(c) for c in Command)
-POSITION_COMMANDS = frozenset(
-    {
-        Command.NAV_WAYPOINT,
-        Command.NAV_LOITER_UNLIM,
-        Command.NAV_LOITER_TURNS,
-        Command.NAV_LOITER_TIME,
-        Command.NAV_LAND,
-    }
-)
+POSITION_COMMANDS = FILE_POSITION_COMMANDS - POSITION_OPTIONAL_COMMANDS
 SPEED_NO_CHANGE = -1.0  # DO_CHANGE_SPEED param2 = -1: keep the speed (MAVLink common.xml)
 GUIDED_CURRENT = 2  # MISSION_ITEM(_INT).current = 2: a guided-mode target (ArduPilot)
 ALTITUDE_CURRENT = 3  # current = 3: change the altitude only (ArduPilot)
