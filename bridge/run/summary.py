@@ -35,10 +35,8 @@ from enum import Enum
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from sitl.autopilot.flight.loop import FlightLoop
-from sitl.autopilot.flight.summary import FlightFigures, FlightSummary
+from sitl.autopilot.flight.summary import FlightSummary
 from sitl.autopilot.mission.executor import (
     LOITER_ON_CIRCLE_TOLERANCE_M,
     NAV_COMMANDS,
@@ -174,16 +172,6 @@ def _landed_state(loop: FlightLoop, armed: bool) -> bool:
 def _finite(value: float) -> float | None:
     """NaN / inf -> None (JSON null)."""
     return value if math.isfinite(value) else None
-
-
-def distance_flown_m(log: np.ndarray) -> float:
-    """Ground distance [m] along the logged truth track of ``log`` (north/east of home).
-
-    FlightFigures.distance_flown_m, as a loop's history measures it row by row.
-    """
-    figures = FlightFigures()
-    figures.add(log)
-    return figures.distance_flown_m
 
 
 @dataclass(frozen=True)

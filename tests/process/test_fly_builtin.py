@@ -37,10 +37,8 @@ from bridge.run.summary import (
     EXIT_STATUS,
     Outcome,
     decide_outcome,
-    distance_flown_m,
     expected_items,
 )
-from sitl.autopilot.flight.log import C_EAST, C_NORTH, LOG_COLUMNS
 from sitl.autopilot.mission.executor import Command, MissionItem
 from sitl.autopilot.mission.files import save_mission
 from sitl.autopilot.mission.mission_file import MissionFile
@@ -388,13 +386,6 @@ def test_outcomes_in_their_order_of_precedence():
     codes = {EXIT_STATUS[o] for o in Outcome}
     assert 2 not in codes  # 2 stays the CLI's bad-input status
     assert EXIT_STATUS[Outcome.COMPLETED] == EXIT_STATUS[Outcome.SERVED] == 0
-
-
-def test_distance_flown_sums_the_logged_track():
-    log = np.full((4, LOG_COLUMNS), np.nan)
-    log[:, C_NORTH] = [0.0, 3.0, 3.0, np.nan]
-    log[:, C_EAST] = [0.0, 4.0, 10.0, np.nan]
-    assert distance_flown_m(log) == pytest.approx(11.0)
 
 
 def test_pacing_holds_the_flight_to_the_speed_asked_for(tmp_path):

@@ -327,3 +327,12 @@ def test_a_loop_does_not_grow_in_memory_with_the_steps():
     finally:
         tracemalloc.stop()
     assert grown < 100_000  # bytes
+
+
+def test_distance_flown_sums_the_logged_track():
+    log = np.full((4, LOG_COLUMNS), np.nan)
+    log[:, C_NORTH] = [0.0, 3.0, 3.0, np.nan]
+    log[:, C_EAST] = [0.0, 4.0, 10.0, np.nan]
+    figures = FlightFigures()
+    figures.add(log)
+    assert figures.distance_flown_m == pytest.approx(11.0)
