@@ -1,7 +1,7 @@
 """The aircraft model: the state, its derivative and everything inside it.
 
 Owns the state and control layouts, the pure derivative ``dynamics.derivatives``
-(aerodynamics -> propulsion -> landing gear -> rigid body -> attitude kinematics ->
+(propulsion -> aerodynamics -> landing gear -> rigid body -> attitude kinematics ->
 navigator), the integrators, the gear's loads and the ground contact events
 (``gear``, ``contact``), and what is read off a state (outputs, truth). No clocks,
 no I/O, no randomness. May import ``sitl.frames``, ``sitl.geodesy``,

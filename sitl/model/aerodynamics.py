@@ -6,8 +6,13 @@ The book (Motes) writes the coefficients as two linear matrix products:
 Beyond the book, for realistic profiles (all zero in book-c172): induced drag
 k C_L^2, a stall (Beard & McLain, *Small Unmanned Aircraft*, 2012, eqs. 4.9-4.10:
 a sigmoid blend to flat-plate lift past the stall angle) and the usual
-non-dimensional rate derivatives (C_Lq, C_mq, C_lp, C_lr, C_np, C_nr).
-Forces come out in body FRD [N], moments about body axes [N m].
+non-dimensional rate derivatives (C_Lq, C_mq, C_lp, C_lr, C_np, C_nr, C_Yp, C_Yr;
+C_lr, C_Yp and C_Yr linear in alpha over [0, rate_alpha_max], as JSBSim's c172p
+tables them), the elevator's and rudder's moments in the propeller's slipstream
+(JSBSim c172p's ``aero/function/qbar-induced-psf``: the far wake's velocity
+u + 2 v_i, v_i the induced velocity at the disc) and the moments taken about an
+aerodynamic reference point away from the CG (the forces' moment arm added).
+Forces come out in body FRD [N], moments about the CG in body axes [N m].
 """
 
 import math
@@ -15,7 +20,10 @@ import math
 import numpy as np
 
 from sitl.compile.jit import kernel
+from sitl.limits import clip
 from sitl.model.layout import (
+    A_AERO_REF_X,
+    A_AERO_REF_Z,
     A_CD0,
     A_CD_ALPHA,
     A_CD_ELEVATOR,
@@ -42,17 +50,24 @@ from sitl.model.layout import (
     A_CROLL_P,
     A_CROLL_PHI,
     A_CROLL_R,
+    A_CROLL_R_ALPHA,
     A_CROLL_RUDDER,
     A_CY_AILERON,
     A_CY_BETA,
+    A_CY_P,
+    A_CY_P_ALPHA,
+    A_CY_R,
+    A_CY_R_ALPHA,
     A_CY_RUDDER,
     A_INCIDENCE,
     A_OPT_DAMPING,
     A_OPT_DIHEDRAL,
     A_OPT_HIGH_ALPHA,
+    A_RATE_ALPHA_MAX,
     A_SPAN,
     A_STALL_ALPHA,
     A_STALL_SHARPNESS,
+    A_TAIL_SLIPSTREAM,
     A_WING_AREA,
 )
 
@@ -110,14 +125,26 @@ def forces_moments(
     aileron_rad: float,
     elevator_rad: float,
     rudder_rad: float,
+    u_air: float,
+    induced_mps: float,
 ) -> tuple[float, float, float, float, float, float]:
-    """Aerodynamic (F_x, F_y, F_z) [N] in body FRD and (L, M, N) [N m] about body axes.
+    """Aerodynamic (F_x, F_y, F_z) [N] in body FRD and (L, M, N) [N m] about the CG.
 
     ``a`` is the packed aircraft (sitl.model.layout A_*); rates in rad/s, angles in rad,
     deflections in rad with the book's signs (+aileron rolls right, +elevator
-    pitches up, +rudder yaws right).
+    pitches up, +rudder yaws right); u_air: the air-relative velocity along body x
+    [m/s]; induced_mps: the propeller's induced velocity at its disc [m/s].
     """
-    qbar_s = 0.5 * rho * airspeed * airspeed * a[A_WING_AREA]
+    qbar = 0.5 * rho * airspeed * airspeed
+    qbar_s = qbar * a[A_WING_AREA]
+    # the tail's dynamic pressure over the free stream's (1 outside the slipstream)
+    tail = 1.0
+    slipstream = a[A_TAIL_SLIPSTREAM]
+    if slipstream != 0.0 and qbar > 0.0:
+        wake = u_air + 2.0 * induced_mps
+        tail += slipstream * (0.5 * rho * wake * wake / qbar - 1.0)
+    # the alpha of the rate terms' tables, held at their ends
+    rate_alpha = clip(alpha, 0.0, a[A_RATE_ALPHA_MAX])
     span, chord = a[A_SPAN], a[A_CHORD]
     # non-dimensional rates; zero below the airspeed where they are defined
     two_v = 2.0 * max(airspeed, MIN_AIRSPEED_FOR_ANGLES_MPS)
@@ -136,21 +163,31 @@ def forces_moments(
         a[A_CM0]
         + a[A_CM_ALPHA] * alpha
         + a[A_CM_IH] * a[A_INCIDENCE]
-        + a[A_CM_ELEVATOR] * elevator_rad
+        + a[A_CM_ELEVATOR] * elevator_rad * tail
         + damping * a[A_CM_Q] * q_hat
     )
-    c_side = a[A_CY_BETA] * beta + a[A_CY_AILERON] * aileron_rad + a[A_CY_RUDDER] * rudder_rad
+    c_side = (
+        a[A_CY_BETA] * beta
+        + a[A_CY_AILERON] * aileron_rad
+        + a[A_CY_RUDDER] * rudder_rad
+        + damping
+        * (
+            (a[A_CY_P] + a[A_CY_P_ALPHA] * rate_alpha) * p_hat
+            + (a[A_CY_R] + a[A_CY_R_ALPHA] * rate_alpha) * r_hat
+        )
+    )
     c_roll = (
         a[A_CROLL_BETA] * beta
         + a[A_CROLL_AILERON] * aileron_rad
         + a[A_CROLL_RUDDER] * rudder_rad
         + a[A_OPT_DIHEDRAL] * a[A_CROLL_PHI] * phi
-        + damping * (a[A_CROLL_P] * p_hat + a[A_CROLL_R] * r_hat)
+        + damping
+        * (a[A_CROLL_P] * p_hat + (a[A_CROLL_R] + a[A_CROLL_R_ALPHA] * rate_alpha) * r_hat)
     )
     c_yaw = (
         a[A_CN_BETA] * beta
         + a[A_CN_AILERON] * aileron_rad
-        + a[A_CN_RUDDER] * rudder_rad
+        + a[A_CN_RUDDER] * rudder_rad * tail
         + damping * (a[A_CN_P] * p_hat + a[A_CN_R] * r_hat)
     )
 
@@ -161,11 +198,14 @@ def forces_moments(
         fz = -drag * sin_a - lift * cos_a
     else:
         fx, fz = -drag, -lift
+    fy = c_side * qbar_s
+    # moments about the CG: the reference point's (x, 0, z) cross the force
+    x_ref, z_ref = a[A_AERO_REF_X], a[A_AERO_REF_Z]
     return (
         fx,
-        c_side * qbar_s,
+        fy,
         fz,
-        c_roll * qbar_s * span,
-        c_pitch * qbar_s * chord,
-        c_yaw * qbar_s * span,
+        c_roll * qbar_s * span - z_ref * fy,
+        c_pitch * qbar_s * chord + (z_ref * fx - x_ref * fz),
+        c_yaw * qbar_s * span + x_ref * fy,
     )

@@ -1,7 +1,7 @@
 """The pure derivative function of the aircraft: x' = f(x, u, aircraft, environment).
 
 One call is one pass of the recipe, in this order:
-environment (air, wind) -> aerodynamics -> propulsion -> landing gear -> rigid body
+environment (air, wind) -> propulsion -> aerodynamics -> landing gear -> rigid body
 (with gravity) -> attitude kinematics -> navigator. No clocks, I/O or globals: the
 same inputs always give the same rates, and the integrators in sitl.model.integrators
 advance it.
@@ -29,6 +29,7 @@ from sitl.model.layout import (
     A_MASS,
     A_OPT_DAMPING,
     A_RUDDER_MAX,
+    A_THRUST_Z,
     E_ATMOSPHERE,
     E_EARTH,
     E_WIND_D,
@@ -76,8 +77,8 @@ def loads(
     Returns (F_x, F_y, F_z) [N] in body FRD, (L, M, N) [N m] about the CG, and
     (X_PROP_SPEED', X_POWER_SETTING').
 
-    The order is the recipe's: the air (density, wind) -> aerodynamics -> propulsion
-    -> landing gear.
+    The order is the recipe's: the air (density, wind) -> propulsion -> aerodynamics
+    (the tail in the propeller's slipstream) -> landing gear.
     """
     c = frames.quaternion_to_dcm(x[X_Q0], x[X_Q1], x[X_Q2], x[X_Q3])
     # the air: density at altitude, air-relative velocity in body axes (v - C^T wind)
@@ -87,19 +88,24 @@ def loads(
         x[X_U] - wind_u, x[X_V] - wind_v, x[X_W] - wind_w
     )
 
-    # aerodynamics (the book's roll feedback needs the roll angle)
-    phi = math.atan2(c[7], c[8])
-    aileron, elevator, rudder = deflections_rad(u, a)
-    fx, fy, fz, roll_m, pitch_m, yaw_m = aerodynamics.forces_moments(
-        a, rho, airspeed, alpha, beta, x[X_P], x[X_Q], x[X_R], phi, aileron, elevator, rudder
-    )
-
-    # propulsion: thrust along body x (the book has no thrust moments)
+    # propulsion: thrust along body x, its line A_THRUST_Z below the CG (0 in the book)
     thrust, torque, prop_speed_dot, power_setting_dot = propulsion.propulsion_loads(
         x, u, a, e, airspeed, rho
     )
+    u_air = x[X_U] - wind_u
+    induced = propulsion.induced_velocity_mps(a, thrust, u_air, rho)
+
+    # aerodynamics (the book's roll feedback needs the roll angle; the tail's moments
+    # the slipstream)
+    phi = math.atan2(c[7], c[8])
+    aileron, elevator, rudder = deflections_rad(u, a)
+    fx, fy, fz, roll_m, pitch_m, yaw_m = aerodynamics.forces_moments(
+        a, rho, airspeed, alpha, beta, x[X_P], x[X_Q], x[X_R], phi, aileron, elevator, rudder,
+        u_air, induced,
+    )  # fmt: skip
     fx += thrust
     roll_m += torque
+    pitch_m += a[A_THRUST_Z] * thrust
 
     # landing gear on the ground
     gfx, gfy, gfz, gl, gm, gn = gear.gear_loads(x, u, a, e)

@@ -111,8 +111,20 @@ A_THROTTLE_EXPONENT = 50  # thrust fraction = throttle ** n (1: linear, the book
 A_OPT_HIGH_ALPHA = 51  # the book's high-angle-of-attack force rotation
 A_OPT_DIHEDRAL = 52  # the book's dihedral roll feedback term
 A_OPT_DAMPING = 53  # rate damping: the book's k terms and the rate derivatives
+# beyond the book (all 0 in book-c172): where the loads act, rate terms that vary with
+# alpha, the propeller's slipstream on the tail
+A_AERO_REF_X = 54  # aerodynamic reference point from the CG, body x (forward) [m]
+A_AERO_REF_Z = 55  # aerodynamic reference point from the CG, body z (down) [m]
+A_THRUST_Z = 56  # the thrust line from the CG, body z (down) [m]
+A_RATE_ALPHA_MAX = 57  # the alpha-dependent rate terms vary over alpha in [0, this] [rad]
+A_CROLL_R_ALPHA = 58  # d C_lr / d alpha [1/rad], per unit r b / (2V)
+A_CY_P = 59  # per unit p b / (2V), at alpha 0
+A_CY_P_ALPHA = 60  # d C_Yp / d alpha [1/rad]
+A_CY_R = 61  # per unit r b / (2V), at alpha 0
+A_CY_R_ALPHA = 62  # d C_Yr / d alpha [1/rad]
+A_TAIL_SLIPSTREAM = 63  # share of the slipstream's dynamic pressure on elevator and rudder [-]
 # blocks owned by one model each; the model names its slots as offsets in the block
-A_GEAR_BLOCK = 54  # sitl.model.gear: wheels, structure contact points, touchdown limits
+A_GEAR_BLOCK = 64  # sitl.model.gear: wheels, structure contact points, touchdown limits
 GEAR_BLOCK_SIZE = 64
 A_ENGINE_BLOCK = (
     A_GEAR_BLOCK + GEAR_BLOCK_SIZE

@@ -34,11 +34,19 @@ PROFILE_DIR = Path(__file__).with_name("data")
 
 @dataclass(frozen=True)
 class Geometry(ScalarSection):
-    """Reference geometry: wing area S [m^2], span b [m], mean chord c-bar [m]."""
+    """Reference geometry: wing area S [m^2], span b [m], mean chord c-bar [m].
+
+    Where the loads act, from the CG in body FRD [m] (0: at the CG, the book): the
+    aerodynamic reference point (the coefficients' moments are about it) and the
+    thrust line's height (+ below the CG).
+    """
 
     wing_area: float = _number("area", slot=layout.A_WING_AREA)
     span: float = _number("length", slot=layout.A_SPAN)
     mean_chord: float = _number("length", slot=layout.A_CHORD)
+    aero_reference_x: float = _number("length", 0.0, layout.A_AERO_REF_X)
+    aero_reference_z: float = _number("length", 0.0, layout.A_AERO_REF_Z)
+    thrust_line_z: float = _number("length", 0.0, layout.A_THRUST_Z)
 
 
 @dataclass(frozen=True)
@@ -59,6 +67,9 @@ class Aerodynamics(ScalarSection):
     drag/lift/pitch/side/roll/yaw are the book's C_D, C_L, C_m, C_Y, C_l, C_n; the
     suffix is what multiplies: alpha, beta, ih (tail incidence), the surface
     deflections, q/p/r (non-dimensional rates), phi (the book's dihedral feedback).
+    Beyond the book (0 by default): ``_alpha`` terms vary a rate derivative linearly
+    with alpha over [0, rate_alpha_max] (held outside); ``tail_slipstream`` is the share
+    of the propeller slipstream's dynamic pressure on the elevator's and rudder's moments.
     """
 
     incidence: float = _number("angle", 0.0, layout.A_INCIDENCE)
@@ -80,11 +91,18 @@ class Aerodynamics(ScalarSection):
     side_beta: float = _number("per_angle", slot=layout.A_CY_BETA)
     side_aileron: float = _number("per_angle", slot=layout.A_CY_AILERON)
     side_rudder: float = _number("per_angle", slot=layout.A_CY_RUDDER)
+    side_p: float = _number("coefficient", 0.0, layout.A_CY_P)
+    side_p_alpha: float = _number("per_angle", 0.0, layout.A_CY_P_ALPHA)
+    side_r: float = _number("coefficient", 0.0, layout.A_CY_R)
+    side_r_alpha: float = _number("per_angle", 0.0, layout.A_CY_R_ALPHA)
     roll_beta: float = _number("per_angle", slot=layout.A_CROLL_BETA)
     roll_aileron: float = _number("per_angle", slot=layout.A_CROLL_AILERON)
     roll_rudder: float = _number("per_angle", slot=layout.A_CROLL_RUDDER)
     roll_p: float = _number("coefficient", 0.0, layout.A_CROLL_P)
     roll_r: float = _number("coefficient", 0.0, layout.A_CROLL_R)
+    roll_r_alpha: float = _number("per_angle", 0.0, layout.A_CROLL_R_ALPHA)
+    rate_alpha_max: float = _number("angle", 0.0, layout.A_RATE_ALPHA_MAX)
+    tail_slipstream: float = _number("coefficient", 0.0, layout.A_TAIL_SLIPSTREAM)
     roll_phi: float = _number("per_angle", 0.0, layout.A_CROLL_PHI)
     yaw_beta: float = _number("per_angle", slot=layout.A_CN_BETA)
     yaw_aileron: float = _number("per_angle", slot=layout.A_CN_AILERON)

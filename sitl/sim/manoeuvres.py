@@ -15,7 +15,7 @@ import numpy as np
 from sitl.constants import STANDARD_GRAVITY_MPS2
 from sitl.environment.conditions import Environment
 from sitl.model import dynamics, integrators
-from sitl.model.layout import N_CONTROLS, U_AILERON, U_ELEVATOR, U_RUDDER, X_P, X_Q, X_R
+from sitl.model.layout import U_AILERON, U_ELEVATOR, U_RUDDER, X_P, X_Q, X_R
 from sitl.model.outputs import O_AIRSPEED, O_ALPHA, O_BETA, O_PITCH, O_ROLL, flight_outputs
 from sitl.profile.aircraft import AircraftProfile
 from sitl.sim.simulation import SITL_DT_S, advance
@@ -64,7 +64,8 @@ class Response:
     """Sampled time histories of a manoeuvre, SI units and radians.
 
     ``load_factor`` is the body -z specific force at the CG over g (1 in level flight,
-    less the thrust's share). Arrays of one length, one row per sample.
+    less the thrust's share) under the controls of the step before the sample (at t = 0
+    the trim's). Arrays of one length, one row per sample.
     """
 
     time_s: np.ndarray
@@ -102,11 +103,9 @@ def fly(
     slot = SURFACES[manoeuvre.surface]
     steps = round(duration_s / SITL_DT_S)
     rows = []
-    u = np.empty(N_CONTROLS)
+    u = trimmed.copy()  # the controls of the step before: at t = 0 the trim's
     for k in range(steps + 1):
         t = k * SITL_DT_S
-        u[:] = trimmed
-        u[slot] = trimmed[slot] + manoeuvre.input(t)
         if k % every == 0:
             out = flight_outputs(x, e)
             _, _, fz = dynamics.specific_force_mps2(x, u, a, e)
@@ -114,6 +113,7 @@ def fly(
                 (t, x[X_P], x[X_Q], x[X_R], out[O_ALPHA], out[O_BETA], out[O_ROLL],
                  out[O_PITCH], out[O_AIRSPEED], -fz / STANDARD_GRAVITY_MPS2)
             )  # fmt: skip
+        u[slot] = trimmed[slot] + manoeuvre.input(t)
         if k < steps:
             x = advance(integrators.INTEGRATOR_RK4, x, u, a, e, SITL_DT_S)
     return Response(*(np.array(column) for column in zip(*rows, strict=True)))

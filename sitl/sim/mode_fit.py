@@ -4,7 +4,8 @@ One set of manoeuvres (sitl.sim.manoeuvres) flown from a level trim, and the fig
 read from the responses: the modes fitted (phugoid, short period, Dutch roll: a
 damped oscillation; roll subsidence: a first-order lag; spiral: an exponential) and
 the control powers (peak pitch rate and sideslip per unit of a doublet, load factor
-per unit of an elevator step, roll rate per unit of an aileron step). ``measure``
+per unit of an elevator step, roll rate per unit of an aileron step; the roll
+subsidence by equation error, ``roll_damping_1ps``). ``measure``
 takes any function that flies a manoeuvre, so that two models (ours and JSBSim's,
 tests/reference/test_c172_dynamics_vs_jsbsim.py) are measured by the same code.
 
@@ -41,7 +42,7 @@ DUTCH_ROLL_FIT_FROM_S = 2.5  # after the doublet, the roll subsidence gone
 DUTCH_ROLL_FIT_DT_S = 0.1
 AILERON_STEP = 0.3
 ROLL_RATE_AT_S = 1.0
-ROLL_MODE_FIT_S = 0.5  # the first-order rise, before the Dutch roll shows
+ROLL_MODE_FIT_S = (0.1, 1.0)  # the equation-error window, past the models' first steps
 SPIRAL_PULSE = Manoeuvre("aileron", "pulse", 0.05, width_s=1.0)
 SPIRAL_S = 120.0
 SPIRAL_FIT_FROM_S = 20.0  # the Dutch roll has decayed
@@ -116,23 +117,21 @@ def damped_mode(y: np.ndarray, dt: float) -> Oscillation:
     return Oscillation(float(omega), float(-s.real / omega))
 
 
-def first_order_lag(t: np.ndarray, y: np.ndarray) -> float:
-    """Time constant tau [s] of y = K (1 - exp(-t / tau)) + b t.
+def roll_damping_1ps(response: Response, start_s: float, end_s: float) -> float:
+    """The roll damping L_p [1/s] of a response, by equation error over [start_s, end_s].
 
-    Least squares over tau on a log grid, refined twice; K and b linear.
+    Least squares of p' = c + L_p p + L_beta beta + L_r r (p' by central differences,
+    c the constant aileron's moment): the roll subsidence's rate, -1 / its time constant,
+    without the lag of a model's first step or the Dutch roll's share of p.
     """
-
-    def residual(tau: float) -> float:
-        basis = np.column_stack([1.0 - np.exp(-t / tau), t])
-        _, res, *_ = np.linalg.lstsq(basis, y, rcond=None)
-        return float(res[0]) if len(res) else 0.0
-
-    low, high = 0.01, 2.0
-    for _ in range(3):
-        grid = np.geomspace(low, high, 200)
-        best = int(np.argmin([residual(tau) for tau in grid]))
-        low, high = grid[max(best - 1, 0)], grid[min(best + 1, len(grid) - 1)]
-    return float(math.sqrt(low * high))
+    t, p = response.time_s, response.p_radps
+    p_dot = np.gradient(p, t)
+    window = (t >= start_s) & (t <= end_s)
+    basis = np.column_stack(
+        [np.ones(int(window.sum())), p[window], response.beta_rad[window], response.r_radps[window]]
+    )
+    coefficients, *_ = np.linalg.lstsq(basis, p_dot[window], rcond=None)
+    return float(coefficients[1])
 
 
 def exponential_rate(t: np.ndarray, y: np.ndarray) -> float:
@@ -167,8 +166,7 @@ def measure(fly: Flyer) -> Figures:
         p = roll.p_radps - roll.p_radps[0]
         rates.append(math.degrees(sign * p[-1]) / AILERON_STEP)
         if sign > 0.0:
-            rise = roll.time_s <= ROLL_MODE_FIT_S
-            tau = first_order_lag(roll.time_s[rise], p[rise])
+            tau = -1.0 / roll_damping_1ps(roll, *ROLL_MODE_FIT_S)
 
     spiral = fly(SPIRAL_PULSE, SPIRAL_S)
     late = spiral.time_s >= SPIRAL_FIT_FROM_S

@@ -240,6 +240,22 @@ def thrust_torque(
 
 
 @kernel
+def induced_velocity_mps(a: np.ndarray, thrust_n: float, axial_mps: float, rho: float) -> float:
+    """The velocity the propeller adds to the air at its disc [m/s], momentum theory.
+
+    v_i = (-V + sqrt(V^2 + 2 T / (rho A))) / 2 with V the axial air speed [m/s], T the
+    thrust [N], A the disc area (JSBSim FGPropeller's prop-induced-velocity_fps); the
+    far wake moves at V + 2 v_i. 0 where the thrust would reverse the flow.
+    """
+    d = a[PROPELLER_SLOTS_START + P_DIAMETER]
+    disc = 0.25 * math.pi * d * d
+    square = axial_mps * axial_mps + 2.0 * thrust_n / (rho * disc)
+    if square <= 0.0:
+        return 0.0
+    return 0.5 * (math.sqrt(square) - axial_mps)
+
+
+@kernel
 def shaft_inertia(a: np.ndarray) -> float:
     """Inertia of the rotating shaft, propeller and engine [kg m^2]."""
     inertia: float = a[PROPELLER_SLOTS_START + P_INERTIA]

@@ -232,3 +232,15 @@ def propulsion_loads(
     if e[E_ENGINE_FAILED] != 0.0:
         return 0.0, 0.0, 0.0, 0.0
     return thrust_n(a, u[U_THROTTLE], airspeed_mps, rho), 0.0, 0.0, 0.0
+
+
+@kernel
+def induced_velocity_mps(a: np.ndarray, thrust_n: float, axial_mps: float, rho: float) -> float:
+    """The propeller's induced velocity at its disc [m/s].
+
+    sitl.model.powerplant.propeller.induced_velocity_mps; 0 for the thrust curve, which
+    has no propeller.
+    """
+    if a[A_PROPULSION_MODEL] != MODEL_PISTON_PROPELLER or rho <= 0.0:
+        return 0.0
+    return propeller.induced_velocity_mps(a, thrust_n, axial_mps, rho)

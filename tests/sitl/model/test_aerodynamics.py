@@ -35,7 +35,7 @@ def forces(options=None, *, alpha=0.0, beta=0.0, p=0.0, q=0.0, r=0.0, phi=0.0, d
            dr=0.0):  # fmt: skip
     a = BOOK.pack(options or ModelOptions())
     return np.array(
-        aerodynamics.forces_moments(a, RHO, V, alpha, beta, p, q, r, phi, da, de, dr)
+        aerodynamics.forces_moments(a, RHO, V, alpha, beta, p, q, r, phi, da, de, dr, V, 0.0)
     ), a
 
 
@@ -76,17 +76,25 @@ def test_dihedral_roll_feedback_is_switchable():
 
 def test_rate_derivatives_are_switched_with_the_damping():
     c172 = load_aircraft("c172")
-    args = (1.1, 44.0, 0.05, 0.0, 0.2, 0.1, 0.1, 0.0, 0.0, 0.0, 0.0)
+    args = (1.1, 44.0, 0.05, 0.0, 0.2, 0.1, 0.1, 0.0, 0.0, 0.0, 0.0, 44.0, 0.0)
     on = np.array(aerodynamics.forces_moments(c172.pack(), *args))
     off = np.array(aerodynamics.forces_moments(c172.pack(ModelOptions(damping=False)), *args))
     qs = 0.5 * 1.1 * 44.0**2 * c172.geometry.wing_area
     b, c = c172.geometry.span, c172.geometry.mean_chord
     p_hat, q_hat, r_hat = 0.2 * b / 88.0, 0.1 * c / 88.0, 0.1 * b / 88.0
-    ad = c172.aerodynamics
-    expected_roll = (ad.roll_p * p_hat + ad.roll_r * r_hat) * qs * b
+    ad, ref = c172.aerodynamics, c172.geometry
+    rate_alpha = min(0.05, ad.rate_alpha_max)  # alpha 0.05 rad, inside the tables
+    roll_r = ad.roll_r + ad.roll_r_alpha * rate_alpha
+    side = ((ad.side_p + ad.side_p_alpha * rate_alpha) * p_hat
+            + (ad.side_r + ad.side_r_alpha * rate_alpha) * r_hat) * qs  # fmt: skip
+    assert on[1] - off[1] == pytest.approx(side)
+    # the moments about the CG: the coefficients' about the reference point, and the arm
+    expected_roll = (ad.roll_p * p_hat + roll_r * r_hat) * qs * b - ref.aero_reference_z * side
     assert on[3] - off[3] == pytest.approx(expected_roll)
-    assert on[4] - off[4] == pytest.approx(ad.pitch_q * q_hat * qs * c)
-    assert on[5] - off[5] == pytest.approx((ad.yaw_p * p_hat + ad.yaw_r * r_hat) * qs * b)
+    arm = ref.aero_reference_z * (on[0] - off[0]) - ref.aero_reference_x * (on[2] - off[2])
+    assert on[4] - off[4] == pytest.approx(ad.pitch_q * q_hat * qs * c + arm)
+    expected_yaw = (ad.yaw_p * p_hat + ad.yaw_r * r_hat) * qs * b + ref.aero_reference_x * side
+    assert on[5] - off[5] == pytest.approx(expected_yaw)
     assert on[3] < off[3]  # a roll rate is opposed
 
 

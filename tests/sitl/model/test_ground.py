@@ -429,7 +429,9 @@ def test_full_throttle_takeoff_roll_lifts_off_at_a_plausible_speed(c172):
     environment = field(0.0)
     idling = steady_engine(c172, environment, at_rest(c172, environment), Controls())
     sim = Simulation(c172, environment, idling)
-    controls = Controls(throttle=1.0, elevator=0.3)
+    # 0.2 of elevator (5.6 deg up): in the full-throttle slipstream (1.5 x the free
+    # stream's dynamic pressure on the tail, as JSBSim's) 0.3 over-rotates into the tail
+    controls = Controls(throttle=1.0, elevator=0.2)
     events = fly(sim, controls, 60.0, until=lambda event: event.kind != "touchdown")
     _, liftoff = events[-1]
     assert liftoff.kind == "liftoff"
@@ -440,7 +442,7 @@ def test_full_throttle_takeoff_roll_lifts_off_at_a_plausible_speed(c172):
     assert 0.0 < math.degrees(liftoff.pitch_rad) < 10.0  # rotated, the tail still clear
     assert abs(sim.state.east_m) < 0.01  # straight down the runway (north)
     # and it climbs away without touching again
-    later = fly(sim, controls, 5.0)
+    later = fly(sim, controls, 8.0)
     assert later == []
     assert sim.state.alt_m > 10.0
 
@@ -449,7 +451,9 @@ def test_a_glide_lands_touches_down_softly_and_brakes_to_a_stop(c172):
     environment = field(0.0)
     glide = trim(c172, Environment(), alt_m=100.0, airspeed_mps=33.0, gamma_rad=math.radians(-3))
     sim = Simulation(c172, environment, raised(c172, environment, glide.state, 1.0))
-    events = fly(sim, glide.controls, 10.0)
+    # the first second: the mains, then the nose (held longer at the glide's throttle and
+    # elevator, the slipstream on the tail lifts it off again)
+    events = fly(sim, glide.controls, 1.0)
     touchdowns = [event for _, event in events]
     assert touchdowns and all(event.kind == "touchdown" for event in touchdowns)
     first = touchdowns[0]
