@@ -4,14 +4,19 @@ The book (Motes) writes the coefficients as two linear matrix products:
     [C_D C_L C_m] = [C_D0 C_L0 C_m0] + [[C_Da C_DiH C_Dde], ...] [alpha iH de]
     [C_Y C_l C_n] = [[C_Yb C_YdA C_YdR], ...] [beta dA dR] + C_ldi phi  (roll only)
 Beyond the book, for realistic profiles (all zero in book-c172): induced drag
-k C_L^2, a stall (Beard & McLain, *Small Unmanned Aircraft*, 2012, eqs. 4.9-4.10:
-a sigmoid blend to flat-plate lift past the stall angle) and the usual
-non-dimensional rate derivatives (C_Lq, C_mq, C_lp, C_lr, C_np, C_nr, C_Yp, C_Yr;
-C_lr, C_Yp and C_Yr linear in alpha over [0, rate_alpha_max], as JSBSim's c172p
-tables them), the elevator's and rudder's moments in the propeller's slipstream
-(JSBSim c172p's ``aero/function/qbar-induced-psf``: the far wake's velocity
-u + 2 v_i, v_i the induced velocity at the disc) and the moments taken about an
-aerodynamic reference point away from the CG (the forces' moment arm added).
+k C_L^2; drag of the elevator's and the sideslip's magnitude; a stall (Beard &
+McLain, *Small Unmanned Aircraft*, 2012, eqs. 4.9-4.10: a sigmoid blend to
+flat-plate lift past the stall angle); the usual non-dimensional rate derivatives
+(C_Lq, C_mq, C_lp, C_lr, C_np, C_nr, C_Yp, C_Yr; C_lr, C_Yp and C_Yr linear in
+alpha over [0, rate_alpha_max], as JSBSim's c172p tables them); the elevator's and
+rudder's moments in the propeller's slipstream (JSBSim c172p's
+``aero/function/qbar-induced-psf``: the far wake's velocity u + 2 v_i, v_i the
+induced velocity at the disc); the moments taken about an aerodynamic reference
+point away from the CG (the forces' moment arm added); and the lift and pitching
+moment of the rate of change of alpha (C_Lalpha', C_malpha': ``alpha_rate_loads``,
+added once the other loads give alpha'). Drag, side force and lift are wind-axis
+forces, rotated to the body by alpha (the book's high-alpha option) and, with
+``wind_axes``, by beta as well, as JSBSim does.
 Forces come out in body FRD [N], moments about the CG in body axes [N m].
 """
 
@@ -26,17 +31,21 @@ from sitl.model.layout import (
     A_AERO_REF_Z,
     A_CD0,
     A_CD_ALPHA,
+    A_CD_BETA_MAGNITUDE,
     A_CD_ELEVATOR,
+    A_CD_ELEVATOR_MAGNITUDE,
     A_CD_IH,
     A_CD_INDUCED,
     A_CHORD,
     A_CL0,
     A_CL_ALPHA,
+    A_CL_ALPHA_DOT,
     A_CL_ELEVATOR,
     A_CL_IH,
     A_CL_Q,
     A_CM0,
     A_CM_ALPHA,
+    A_CM_ALPHA_DOT,
     A_CM_ELEVATOR,
     A_CM_IH,
     A_CM_Q,
@@ -60,6 +69,7 @@ from sitl.model.layout import (
     A_CY_R_ALPHA,
     A_CY_RUDDER,
     A_INCIDENCE,
+    A_MASS,
     A_OPT_DAMPING,
     A_OPT_DIHEDRAL,
     A_OPT_HIGH_ALPHA,
@@ -68,6 +78,7 @@ from sitl.model.layout import (
     A_STALL_ALPHA,
     A_STALL_SHARPNESS,
     A_TAIL_SLIPSTREAM,
+    A_WIND_AXES,
     A_WING_AREA,
 )
 
@@ -158,6 +169,8 @@ def forces_moments(
         + a[A_CD_IH] * a[A_INCIDENCE]
         + a[A_CD_ELEVATOR] * elevator_rad
         + a[A_CD_INDUCED] * c_lift * c_lift
+        + a[A_CD_ELEVATOR_MAGNITUDE] * abs(elevator_rad)
+        + a[A_CD_BETA_MAGNITUDE] * abs(beta)
     )
     c_pitch = (
         a[A_CM0]
@@ -191,14 +204,22 @@ def forces_moments(
         + damping * (a[A_CN_P] * p_hat + a[A_CN_R] * r_hat)
     )
 
-    drag, lift = c_drag * qbar_s, c_lift * qbar_s
-    if a[A_OPT_HIGH_ALPHA] != 0.0:
+    drag, lift, side = c_drag * qbar_s, c_lift * qbar_s, c_side * qbar_s
+    if a[A_WIND_AXES] != 0.0 and a[A_OPT_HIGH_ALPHA] != 0.0:
+        # drag, side force and lift in wind axes, rotated to body axes by alpha and beta
+        # (JSBSim's FGAerodynamics Tw2b): the drag along a sideslipping wind pushes sideways
+        sin_a, cos_a = math.sin(alpha), math.cos(alpha)
+        sin_b, cos_b = math.sin(beta), math.cos(beta)
+        fx = -drag * cos_a * cos_b - side * cos_a * sin_b + lift * sin_a
+        fy = -drag * sin_b + side * cos_b
+        fz = -drag * sin_a * cos_b - side * sin_a * sin_b - lift * cos_a
+    elif a[A_OPT_HIGH_ALPHA] != 0.0:
         sin_a, cos_a = math.sin(alpha), math.cos(alpha)
         fx = -drag * cos_a + lift * sin_a
         fz = -drag * sin_a - lift * cos_a
+        fy = side
     else:
-        fx, fz = -drag, -lift
-    fy = c_side * qbar_s
+        fx, fy, fz = -drag, side, -lift
     # moments about the CG: the reference point's (x, 0, z) cross the force
     x_ref, z_ref = a[A_AERO_REF_X], a[A_AERO_REF_Z]
     return (
@@ -209,3 +230,45 @@ def forces_moments(
         c_pitch * qbar_s * chord + (z_ref * fx - x_ref * fz),
         c_yaw * qbar_s * span + x_ref * fy,
     )
+
+
+@kernel
+def has_alpha_rate_terms(a: np.ndarray) -> bool:
+    """True when the aircraft has alpha-dot terms that are switched on (rate damping)."""
+    terms: bool = a[A_OPT_DAMPING] != 0.0 and (a[A_CL_ALPHA_DOT] != 0.0 or a[A_CM_ALPHA_DOT] != 0.0)
+    return terms
+
+
+@kernel
+def alpha_rate_loads(
+    a: np.ndarray,
+    rho: float,
+    airspeed: float,
+    alpha: float,
+    u_air: float,
+    w_air: float,
+    u_air_dot: float,
+    w_air_dot: float,
+) -> tuple[float, float, float]:
+    """(F_x, F_z) [N] body FRD and M [N m] about the CG of the alpha-dot terms.
+
+    u_air_dot, w_air_dot: the body-axis air-relative accelerations [m/s^2] of every
+    other load, which give alpha' = (u w' - w u') / (u^2 + w^2). The alpha-dot lift
+    changes w' in turn; that linear loop is solved exactly: its lift K alpha' adds
+    -K alpha' / (m sqrt(u^2 + w^2)) to alpha'. The lift acts as the other lift (rotated
+    by alpha), its moment taken about the aerodynamic reference point.
+    """
+    speed_squared = u_air * u_air + w_air * w_air
+    if airspeed < MIN_AIRSPEED_FOR_ANGLES_MPS or speed_squared <= 0.0:
+        return 0.0, 0.0, 0.0
+    chord = a[A_CHORD]
+    qbar_s = 0.5 * rho * airspeed * airspeed * a[A_WING_AREA]
+    scale = chord / (2.0 * airspeed)  # alpha' -> non-dimensional alpha' c / 2V
+    alpha_dot_free = (u_air * w_air_dot - w_air * u_air_dot) / speed_squared
+    lift_per_alpha_dot = qbar_s * a[A_CL_ALPHA_DOT] * scale  # K [N s/rad]
+    alpha_dot = alpha_dot_free / (1.0 + lift_per_alpha_dot / (a[A_MASS] * math.sqrt(speed_squared)))
+    lift = lift_per_alpha_dot * alpha_dot
+    fx, fz = lift * math.sin(alpha), -lift * math.cos(alpha)
+    moment = qbar_s * chord * a[A_CM_ALPHA_DOT] * scale * alpha_dot
+    moment += a[A_AERO_REF_Z] * fx - a[A_AERO_REF_X] * fz
+    return fx, fz, moment

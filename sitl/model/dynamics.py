@@ -109,16 +109,22 @@ def loads(
 
     # landing gear on the ground
     gfx, gfy, gfz, gl, gm, gn = gear.gear_loads(x, u, a, e)
-    return (
-        fx + gfx,
-        fy + gfy,
-        fz + gfz,
-        roll_m + gl,
-        pitch_m + gm,
-        yaw_m + gn,
-        prop_speed_dot,
-        power_setting_dot,
-    )
+    fx, fy, fz = fx + gfx, fy + gfy, fz + gfz
+    roll_m, pitch_m, yaw_m = roll_m + gl, pitch_m + gm, yaw_m + gn
+
+    # the alpha-dot terms, from the air-relative accelerations all the others give
+    # (v_air' = F / m + g - omega x v_air in body axes, the wind steady)
+    if aerodynamics.has_alpha_rate_terms(a):
+        g = navigator.gravity_mps2(int(e[E_EARTH]), x[X_LAT], x[X_ALT])
+        v_air, w_air = x[X_V] - wind_v, x[X_W] - wind_w
+        mass = a[A_MASS]
+        u_air_dot = fx / mass + c[6] * g - (x[X_Q] * w_air - x[X_R] * v_air)
+        w_air_dot = fz / mass + c[8] * g - (x[X_P] * v_air - x[X_Q] * u_air)
+        afx, afz, am = aerodynamics.alpha_rate_loads(
+            a, rho, airspeed, alpha, u_air, w_air, u_air_dot, w_air_dot
+        )
+        fx, fz, pitch_m = fx + afx, fz + afz, pitch_m + am
+    return fx, fy, fz, roll_m, pitch_m, yaw_m, prop_speed_dot, power_setting_dot
 
 
 @kernel

@@ -123,8 +123,13 @@ A_CY_P_ALPHA = 60  # d C_Yp / d alpha [1/rad]
 A_CY_R = 61  # per unit r b / (2V), at alpha 0
 A_CY_R_ALPHA = 62  # d C_Yr / d alpha [1/rad]
 A_TAIL_SLIPSTREAM = 63  # share of the slipstream's dynamic pressure on elevator and rudder [-]
+A_CL_ALPHA_DOT = 64  # per unit alpha' c / (2V)
+A_CM_ALPHA_DOT = 65  # per unit alpha' c / (2V)
+A_CD_ELEVATOR_MAGNITUDE = 66  # C_D per rad of |elevator| [1/rad]
+A_CD_BETA_MAGNITUDE = 67  # C_D per rad of |beta| [1/rad]
+A_WIND_AXES = 68  # 1: drag, side force and lift rotated to body axes by alpha and beta
 # blocks owned by one model each; the model names its slots as offsets in the block
-A_GEAR_BLOCK = 64  # sitl.model.gear: wheels, structure contact points, touchdown limits
+A_GEAR_BLOCK = 69  # sitl.model.gear: wheels, structure contact points, touchdown limits
 GEAR_BLOCK_SIZE = 64
 A_ENGINE_BLOCK = (
     A_GEAR_BLOCK + GEAR_BLOCK_SIZE

@@ -66,10 +66,13 @@ class Aerodynamics(ScalarSection):
 
     drag/lift/pitch/side/roll/yaw are the book's C_D, C_L, C_m, C_Y, C_l, C_n; the
     suffix is what multiplies: alpha, beta, ih (tail incidence), the surface
-    deflections, q/p/r (non-dimensional rates), phi (the book's dihedral feedback).
-    Beyond the book (0 by default): ``_alpha`` terms vary a rate derivative linearly
-    with alpha over [0, rate_alpha_max] (held outside); ``tail_slipstream`` is the share
-    of the propeller slipstream's dynamic pressure on the elevator's and rudder's moments.
+    deflections, q/p/r (non-dimensional rates), phi (the book's dihedral feedback),
+    alpha_dot (per unit alpha' c / 2V), ``_magnitude`` (per rad of the angle's
+    magnitude: drag either way). Beyond the book (0 by default): ``_alpha`` terms vary
+    a rate derivative linearly with alpha over [0, rate_alpha_max] (held outside);
+    ``tail_slipstream`` is the share of the propeller slipstream's dynamic pressure on
+    the elevator's and rudder's moments; ``wind_axes`` 1 rotates drag, side force and
+    lift to the body by alpha and beta.
     """
 
     incidence: float = _number("angle", 0.0, layout.A_INCIDENCE)
@@ -78,16 +81,20 @@ class Aerodynamics(ScalarSection):
     drag_ih: float = _number("per_angle", 0.0, layout.A_CD_IH)
     drag_elevator: float = _number("per_angle", slot=layout.A_CD_ELEVATOR)
     drag_induced: float = _number("coefficient", 0.0, layout.A_CD_INDUCED)
+    drag_elevator_magnitude: float = _number("per_angle", 0.0, layout.A_CD_ELEVATOR_MAGNITUDE)
+    drag_beta_magnitude: float = _number("per_angle", 0.0, layout.A_CD_BETA_MAGNITUDE)
     lift_0: float = _number("coefficient", slot=layout.A_CL0)
     lift_alpha: float = _number("per_angle", slot=layout.A_CL_ALPHA)
     lift_ih: float = _number("per_angle", 0.0, layout.A_CL_IH)
     lift_elevator: float = _number("per_angle", slot=layout.A_CL_ELEVATOR)
     lift_q: float = _number("coefficient", 0.0, layout.A_CL_Q)
+    lift_alpha_dot: float = _number("coefficient", 0.0, layout.A_CL_ALPHA_DOT)
     pitch_0: float = _number("coefficient", slot=layout.A_CM0)
     pitch_alpha: float = _number("per_angle", slot=layout.A_CM_ALPHA)
     pitch_ih: float = _number("per_angle", 0.0, layout.A_CM_IH)
     pitch_elevator: float = _number("per_angle", slot=layout.A_CM_ELEVATOR)
     pitch_q: float = _number("coefficient", 0.0, layout.A_CM_Q)
+    pitch_alpha_dot: float = _number("coefficient", 0.0, layout.A_CM_ALPHA_DOT)
     side_beta: float = _number("per_angle", slot=layout.A_CY_BETA)
     side_aileron: float = _number("per_angle", slot=layout.A_CY_AILERON)
     side_rudder: float = _number("per_angle", slot=layout.A_CY_RUDDER)
@@ -103,6 +110,13 @@ class Aerodynamics(ScalarSection):
     roll_r_alpha: float = _number("per_angle", 0.0, layout.A_CROLL_R_ALPHA)
     rate_alpha_max: float = _number("angle", 0.0, layout.A_RATE_ALPHA_MAX)
     tail_slipstream: float = _number("coefficient", 0.0, layout.A_TAIL_SLIPSTREAM)
+    wind_axes: float = _number("coefficient", 0.0, layout.A_WIND_AXES)
+
+    def validate(self, where: str) -> None:
+        """``wind_axes`` is a switch: 0 or 1."""
+        if self.wind_axes not in (0.0, 1.0):
+            raise AircraftProfileError(f"{where}.wind_axes: 0 (the book's) or 1")
+
     roll_phi: float = _number("per_angle", 0.0, layout.A_CROLL_PHI)
     yaw_beta: float = _number("per_angle", slot=layout.A_CN_BETA)
     yaw_aileron: float = _number("per_angle", slot=layout.A_CN_AILERON)

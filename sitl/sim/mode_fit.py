@@ -31,6 +31,10 @@ PHUGOID_PULSE = Manoeuvre("elevator", "pulse", 0.1, width_s=1.0)
 PHUGOID_S = 150.0  # about six phugoid periods
 PHUGOID_FIT_FROM_S = 8.0  # the short period has long decayed
 PHUGOID_FIT_DT_S = 0.5
+# the fit ends where the bank first passes this: a spiral divergence excited by the
+# pulse (JSBSim's at 35 m/s, its propeller torque changing with the speed: 10 deg of
+# bank by 100 s) turns the phugoid into a spiral dive
+PHUGOID_MAX_BANK_RAD = math.radians(3.0)
 ELEVATOR_DOUBLET = Manoeuvre("elevator", "doublet", 0.1, width_s=0.5)
 SHORT_PERIOD_S = 4.0
 SHORT_PERIOD_FIT_DT_S = 0.05
@@ -145,7 +149,9 @@ def exponential_rate(t: np.ndarray, y: np.ndarray) -> float:
 def measure(fly: Flyer) -> Figures:
     """Fly every manoeuvre with ``fly`` and read the figures (see the module note)."""
     phugoid = fly(PHUGOID_PULSE, PHUGOID_S)
-    speed = resample(phugoid.time_s, phugoid.airspeed_mps, PHUGOID_FIT_FROM_S, PHUGOID_S,
+    banked = np.flatnonzero(np.abs(phugoid.roll_rad) > PHUGOID_MAX_BANK_RAD)
+    level_until = float(phugoid.time_s[banked[0]]) if len(banked) else PHUGOID_S
+    speed = resample(phugoid.time_s, phugoid.airspeed_mps, PHUGOID_FIT_FROM_S, level_until,
                      PHUGOID_FIT_DT_S)  # fmt: skip
 
     doublet = fly(ELEVATOR_DOUBLET, SHORT_PERIOD_S)

@@ -47,12 +47,6 @@ def both(condition: tuple[float, float]) -> tuple[Figures, Figures]:
     return figures("jsbsim", *condition), figures("c172", *condition)
 
 
-# The two figures still beyond 10%, both at 35 m/s: our model lumps JSBSim's alpha-dot
-# terms (CLadot 1.7, Cmadot -7.27) into the pitch-rate ones, which damps the pitch
-# rate of a doublet more than JSBSim's; strict, so that a fix shows.
-ALPHA_DOT = pytest.mark.xfail(strict=True, reason="alpha-dot terms lumped into C_mq, C_Lq")
-
-
 @pytest.mark.parametrize("condition", CONDITIONS, ids=IDS)
 def test_phugoid(condition):
     theirs, ours = both(condition)
@@ -68,9 +62,7 @@ def test_short_period_frequency(condition):
     )
 
 
-@pytest.mark.parametrize(
-    "condition", [CONDITIONS[0], pytest.param(CONDITIONS[1], marks=ALPHA_DOT)], ids=IDS
-)
+@pytest.mark.parametrize("condition", CONDITIONS, ids=IDS)
 def test_short_period_damping(condition):
     theirs, ours = both(condition)
     assert ours.short_period.damping_ratio == pytest.approx(
@@ -78,9 +70,7 @@ def test_short_period_damping(condition):
     )
 
 
-@pytest.mark.parametrize(
-    "condition", [CONDITIONS[0], pytest.param(CONDITIONS[1], marks=ALPHA_DOT)], ids=IDS
-)
+@pytest.mark.parametrize("condition", CONDITIONS, ids=IDS)
 def test_pitch_rate_per_unit_elevator(condition):
     theirs, ours = both(condition)
     assert ours.pitch_rate_per_unit_degps == pytest.approx(
@@ -130,19 +120,7 @@ def test_roll_rate_per_unit_aileron(condition):
     )
 
 
-@pytest.mark.parametrize(
-    "condition",
-    [
-        pytest.param(
-            CONDITIONS[0],
-            marks=pytest.mark.xfail(
-                strict=True, reason="converges as JSBSim's, but halves in 144 s against 104 s"
-            ),
-        ),
-        CONDITIONS[1],
-    ],
-    ids=IDS,
-)
+@pytest.mark.parametrize("condition", CONDITIONS, ids=IDS)
 def test_spiral(condition):
     theirs, ours = both(condition)
     assert (ours.spiral_rate_1ps > 0.0) == (theirs.spiral_rate_1ps > 0.0)
