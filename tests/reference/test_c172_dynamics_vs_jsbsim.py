@@ -22,9 +22,14 @@ pytest.importorskip("jsbsim")
 
 import jsbsim_dynamics as jd
 
+from sitl.environment import atmosphere
+from sitl.environment.conditions import Environment
+from sitl.model.layout import X_U
+from sitl.model.powerplant import propulsion
 from sitl.profile.aircraft import load_aircraft
 from sitl.sim import manoeuvres, mode_fit
 from sitl.sim.mode_fit import Figures
+from sitl.sim.trim import trim
 
 TOLERANCE = 0.10
 SPIRAL_TOLERANCE = 0.30
@@ -125,3 +130,18 @@ def test_spiral(condition):
     theirs, ours = both(condition)
     assert (ours.spiral_rate_1ps > 0.0) == (theirs.spiral_rate_1ps > 0.0)
     assert ours.spiral_time_s == pytest.approx(theirs.spiral_time_s, rel=SPIRAL_TOLERANCE)
+
+
+@pytest.mark.parametrize("condition", CONDITIONS, ids=IDS)
+def test_tail_dynamic_pressure_in_the_slipstream(condition):
+    # ours: (u + 2 v_i)^2 / V^2 at our trim; JSBSim's qbar-induced-psf / qbar-psf at its own
+    tas, alt = condition
+    environment = Environment(atmosphere="isa", earth="wgs84")
+    start = trim(C172, environment, alt_m=alt, airspeed_mps=tas)
+    x, u, a = start.state.to_array(), start.controls.to_array(), C172.pack()
+    _, _, rho = atmosphere.isa(alt)
+    thrust, *_ = propulsion.propulsion_loads(x, u, a, environment.pack(), tas, rho)
+    induced = propulsion.induced_velocity_mps(a, thrust, x[X_U], rho)
+    ours = ((x[X_U] + 2.0 * induced) / tas) ** 2
+    assert ours == pytest.approx(jd.slipstream_ratio(alt, tas), rel=0.05)
+    assert ours > 1.2  # a quarter more elevator and rudder power than the free stream's

@@ -115,3 +115,27 @@ def test_stall_model_off_in_the_book_and_on_in_the_c172():
     assert 12 <= peak <= 16
     assert 1.3 < lift[peak] < 1.6
     assert lift[25] < 0.5 * lift[peak]  # the lift breaks past the stall
+
+
+def test_alpha_rate_terms_solve_their_own_lift_loop():
+    c172 = load_aircraft("c172")
+    a = c172.pack()
+    rho, speed, alpha = 1.1, 50.0, 0.05
+    u_air, w_air = speed * math.cos(alpha), speed * math.sin(alpha)
+    u_dot, w_dot = -0.3, 4.0  # the accelerations every other load gives [m/s^2]
+    fx, fz, moment = aerodynamics.alpha_rate_loads(a, rho, speed, alpha, u_air, w_air, u_dot, w_dot)
+    # the alpha rate the loads add up to, their own lift included, is the one they used
+    mass = c172.mass.mass
+    w_total, u_total = w_dot + fz / mass, u_dot + fx / mass
+    alpha_dot = (u_air * w_total - w_air * u_total) / speed**2
+    qbar_s = 0.5 * rho * speed**2 * c172.geometry.wing_area
+    scale = c172.geometry.mean_chord / (2.0 * speed)
+    lift = qbar_s * c172.aerodynamics.lift_alpha_dot * scale * alpha_dot
+    assert math.hypot(fx, fz) == pytest.approx(abs(lift), rel=1e-12)
+    assert fz < 0.0  # alpha rising: lift up
+    pitch = qbar_s * c172.geometry.mean_chord * c172.aerodynamics.pitch_alpha_dot * scale
+    arm = c172.geometry.aero_reference_z * fx - c172.geometry.aero_reference_x * fz
+    assert moment == pytest.approx(pitch * alpha_dot + arm, rel=1e-12)
+    assert moment < 0.0  # C_malpha' damps the rise
+    # the book has none: no alpha-dot terms, nothing added
+    assert not aerodynamics.has_alpha_rate_terms(BOOK.pack())
