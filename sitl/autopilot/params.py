@@ -206,11 +206,17 @@ class AutopilotParams:
 
 
 # c172: the JSBSim-matched Cessna 172 (sitl/profile/data/c172.toml) at 50 m/s TAS. Trim
-# values from sitl.sim.trim at 50 m/s, 2600 m MSL, ISA (elevator 0.0095, throttle 0.77).
+# values from sitl.sim.trim at 50 m/s, 2600 m MSL, ISA (elevator 0.022, throttle 0.776).
 # The load factor feed-forward is the TurnPilot's of tests/sitl/sim/test_world.py (0.45).
+# roll_kp 2.4 (2.0 before issue 17): with JSBSim's dihedral (the side force 0.63 m above
+# the CG) and C_lr(alpha) the spiral converges and the bank holds less by itself; 2.4
+# brings the cross-track RMS of every golden suite and shipped mission below its figure
+# before (2.8 does better still in the air but lands the crosswind test at 2.07 m/s of
+# sink against its 2.0 bound; pitch and rudder gains scaled to the stronger elevator and
+# rudder flew worse, so they stay).
 C172_PARAMS = AutopilotParams(
     profile="c172",
-    roll_kp=2.0,
+    roll_kp=2.4,
     roll_ki=0.2,
     roll_kd=0.5,
     roll_integrator_max=0.2,
@@ -219,7 +225,7 @@ C172_PARAMS = AutopilotParams(
     pitch_kd=0.5,
     pitch_integrator_max=0.4,
     pitch_turn_ff=0.45,
-    trim_elevator=0.01,
+    trim_elevator=0.022,
     yaw_damper_kd=1.0,
     rudder_aileron_ff=0.13,  # Cnda / Cndr with the travels: 0.0053*17.5 / (0.043*16)
     max_bank_rad=math.radians(40.0),
@@ -227,7 +233,7 @@ C172_PARAMS = AutopilotParams(
     pitch_min_rad=math.radians(-15.0),
     throttle_min=0.0,
     throttle_max=1.0,
-    trim_throttle=0.77,
+    trim_throttle=0.776,
     tecs_height_time_constant_s=ARDUPLANE_TECS_TIME_CONST_S,
     tecs_speed_time_constant_s=ARDUPLANE_TECS_TIME_CONST_S,
     tecs_max_climb_rate_mps=4.0,  # the c172's best climb at full throttle is ~3.7 m/s
