@@ -269,12 +269,14 @@ C172_PARAMS = AutopilotParams(
 BOOK_C172_PARAMS = replace(
     C172_PARAMS,
     profile="book-c172",
+    roll_kp=2.0,  # the c172's before issue 17 retuned it: the book's flight unchanged
     roll_kd=0.2,
     pitch_kp=4.0,
     pitch_ki=1.0,
     pitch_integrator_max=0.5,
     pitch_turn_ff=0.5,
     trim_elevator=0.0,
+    trim_throttle=0.77,  # (as roll_kp)
     rudder_aileron_ff=0.0,  # the book's C_nda is 0: no adverse yaw
     max_bank_rad=math.radians(20.0),  # steeper turns lose height: lift grows with V^2 only
     tecs_max_climb_rate_mps=3.0,
