@@ -206,7 +206,8 @@ class AutopilotParams:
 
 
 # c172: the JSBSim-matched Cessna 172 (sitl/profile/data/c172.toml) at 50 m/s TAS. Trim
-# values from sitl.sim.trim at 50 m/s, 2600 m MSL, ISA (elevator 0.022, throttle 0.776).
+# values from sitl.sim.trim at 50 m/s, 2600 m MSL, ISA (elevator 0.022, throttle 0.776:
+# kept at 0.77, ArduPlane's TRIM_THROTTLE is a whole percent).
 # The load factor feed-forward is the TurnPilot's of tests/sitl/sim/test_world.py (0.45).
 # roll_kp 2.4 (2.0 before issue 17): with JSBSim's dihedral (the side force 0.63 m above
 # the CG) and C_lr(alpha) the spiral converges and the bank holds less by itself; 2.4
@@ -233,7 +234,7 @@ C172_PARAMS = AutopilotParams(
     pitch_min_rad=math.radians(-15.0),
     throttle_min=0.0,
     throttle_max=1.0,
-    trim_throttle=0.776,
+    trim_throttle=0.77,
     tecs_height_time_constant_s=ARDUPLANE_TECS_TIME_CONST_S,
     tecs_speed_time_constant_s=ARDUPLANE_TECS_TIME_CONST_S,
     tecs_max_climb_rate_mps=4.0,  # the c172's best climb at full throttle is ~3.7 m/s
@@ -276,7 +277,6 @@ BOOK_C172_PARAMS = replace(
     pitch_integrator_max=0.5,
     pitch_turn_ff=0.5,
     trim_elevator=0.0,
-    trim_throttle=0.77,  # (as roll_kp)
     rudder_aileron_ff=0.0,  # the book's C_nda is 0: no adverse yaw
     max_bank_rad=math.radians(20.0),  # steeper turns lose height: lift grows with V^2 only
     tecs_max_climb_rate_mps=3.0,
