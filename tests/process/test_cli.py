@@ -116,11 +116,12 @@ def test_aircraft_list_and_show():
 
 
 def test_runway_takeoff_with_wind_turbulence_sensors_and_a_failure(tmp_path):
+    # elevator 0.2: in the full-throttle slipstream 0.3 over-rotates into the tail
     out, sensors = tmp_path / "run.csv", tmp_path / "sensors.csv"
     result = sitl(
         "simulate", "--aircraft", "c172", "--duration", "50", "--runway", "--altitude", "1779",
         "--lat", "35.1452", "--lon", "-106.7953", "--heading", "40", "--wind", "5@40",
-        "--turbulence", "light", "--input", "throttle=1@1", "--input", "elevator=0.3@1",
+        "--turbulence", "light", "--input", "throttle=1@1", "--input", "elevator=0.2@1",
         "--fail", "gps-loss@30", "--seed", "3", "--csv", str(out), "--sensors", str(sensors),
     )  # fmt: skip
     assert result.returncode == 0, result.stderr
