@@ -7,7 +7,8 @@
              [--gcs URL ...] [--sdk URL ...] [--no-mavlink] [--sysid N]
              [--identity ardupilot|generic|px4] [--air-start | --runway]
              [--lat DEG --lon DEG --heading DEG --field-elevation M] [--mqtt URL ...]
-             [--bind HOST] [--max-peers N]
+             [--bind HOST] [--max-peers N] [--web [HOST:]PORT [--web-controls]]
+             [--flightgear [HOST:]PORT]
     PX4 only: [--instance N | --port P] [--device /dev/ttyX[:BAUD]] [--lockstep-timeout S]
 
 The runners are bridge.run.builtin (built-in autopilot) and bridge.px4.run (PX4);
@@ -41,6 +42,7 @@ BUILTIN_ONLY = (
     "runway",
     "mqtt",
     "max_peers",
+    "web_controls",
 )
 EXIT_STATUS_HELP = (
     "exit status (built-in autopilot): 0 mission completed (or, without a mission, "
@@ -176,6 +178,10 @@ def register(commands: Any) -> None:
             raise
     else:
         add_mqtt_arguments(fly)
+    from bridge.web.options import add_flightgear_arguments, add_web_arguments
+
+    add_web_arguments(fly)
+    add_flightgear_arguments(fly)
     px4 = fly.add_argument_group("PX4 only")
     px4.add_argument("--instance", type=int, help="PX4 instance N: TCP port 4560+N")
     px4.add_argument("--port", type=int, help="TCP port (overrides --instance; 0: any free one)")

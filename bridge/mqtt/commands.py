@@ -23,12 +23,15 @@ business: guard the command topic with its ACL (docker/mosquitto.conf).
 import json
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from sitl import json_input
 from sitl.autopilot.modes import Mode
 from sitl.environment.wind import FULL_CIRCLE_DEG, check_wind
 from sitl.sim.faults import KNOWN, ScheduledFault
+
+if TYPE_CHECKING:
+    from sitl.autopilot.flight.loop import FlightLoop
 
 NAMES = ("mode", "rtl", "fail", "wind")
 # A command larger than this [bytes] is refused unread (a command is a few dozen bytes).
@@ -148,6 +151,24 @@ def _fault(name: Any, value: Any) -> ScheduledFault:
     text = name + ("=" + "/".join(repr(float(v)) for v in values) if values else "") + "@0"
     fault = ScheduledFault.parse(text)
     return fault
+
+
+def apply_command(loop: "FlightLoop", command: Command, t_s: float, reason: str) -> str | None:
+    """Carry out ``command`` on ``loop`` now (the simulator's thread); None, or why it failed.
+
+    A mode change names ``reason`` in the autopilot's event; a fault the vehicle cannot
+    take (a sensor not fitted) or a wind out of range is the error returned, not raised.
+    """
+    try:
+        if isinstance(command, ModeCommand):
+            loop.autopilot.set_mode(command.mode, t_s, reason=reason)
+        elif isinstance(command, FaultCommand):
+            loop.world.inject(command.fault)
+        elif isinstance(command, WindCommand):
+            loop.world.set_wind(command.speed_mps, command.from_deg)
+    except (KeyError, ValueError) as exc:  # e.g. a fault of a sensor not fitted
+        return f"{command.name}: cannot apply: {exc}"
+    return None
 
 
 def ack(command: str | None, request_id: Any, t_s: float | None, error: str | None) -> str:

@@ -167,18 +167,9 @@ class MqttService:
     def _apply(self, loop: "FlightLoop", command: "Command", t: float) -> None:
         """Carry out one command now and answer it."""
         from bridge.mqtt import commands as mqtt_commands
-        from bridge.mqtt.commands import FaultCommand, ModeCommand, WindCommand
 
-        error = None
-        try:
-            if isinstance(command, ModeCommand):
-                loop.autopilot.set_mode(command.mode, t, reason="MQTT command")
-            elif isinstance(command, FaultCommand):
-                loop.world.inject(command.fault)
-            elif isinstance(command, WindCommand):
-                loop.world.set_wind(command.speed_mps, command.from_deg)
-        except (KeyError, ValueError) as exc:  # e.g. a fault of a sensor not fitted
-            error = f"{command.name}: cannot apply: {exc}"
+        error = mqtt_commands.apply_command(loop, command, t, reason="MQTT command")
+        if error is not None:
             LOG.warning("mqtt: %s", error)
         self.publisher.publish(
             Message(

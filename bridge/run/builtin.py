@@ -479,9 +479,41 @@ def services_from_args(args: argparse.Namespace, loop: FlightLoop) -> list[Servi
             if mqtt is not None:
                 services.append(mqtt)
                 _say("sitl: MQTT telemetry to the broker of --mqtt")
+        services.extend(view_services(args, loop))
     except BaseException:
         close_all(services)
         raise
+    return services
+
+
+def view_services(args: argparse.Namespace, loop: FlightLoop) -> list[Service]:
+    """--web (bridge.web) and --flightgear (bridge.flightgear), each said; [] without them."""
+    from bridge.web.options import flightgear_address, web_options
+
+    services: list[Service] = []
+    web = web_options(args)
+    fg = flightgear_address(args)
+    if web is not None:
+        from bridge.web.server import WebServer
+        from bridge.web.service import WebService, hello
+
+        server = WebServer(web.host, web.port, controls=web.controls, hello=hello()).start()
+        try:
+            services.append(WebService(server, loop, loop.world.config.aircraft))
+        except BaseException:
+            server.close()
+            raise
+        controls = " (controls on)" if web.controls else ""
+        _say(f"sitl: web page at {server.url}{controls}")
+    if fg is not None:
+        from bridge.flightgear.output import FlightGearOutput, FlightGearService
+
+        try:
+            services.append(FlightGearService(FlightGearOutput(*fg)))
+        except BaseException:
+            close_all(services)
+            raise
+        _say(f"sitl: FlightGear native FDM to {fg[0]}:{fg[1]} (udp)")
     return services
 
 

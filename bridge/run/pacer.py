@@ -67,3 +67,28 @@ class Pacer:
         ahead = self.due(sim_s) - time.monotonic()
         if ahead > self.min_sleep_s:
             sleep(ahead)
+
+
+class WallTicker:
+    """Says when ``rate_hz`` of wall time has come round again (a publisher's clock).
+
+    The page and FlightGear are fed at a wall rate, whatever the simulation speed:
+    ``due()`` is one ``time.monotonic`` call and a comparison when it is not time
+    yet; when it is, the next tick is one period on (one period from now after a stall).
+    """
+
+    def __init__(self, rate_hz: float) -> None:
+        """``rate_hz`` > 0 ticks per wall second; the first ``due()`` is at once."""
+        if not (math.isfinite(rate_hz) and rate_hz > 0.0):
+            raise ValueError(f"rate must be a finite number > 0 Hz, got {rate_hz}")
+        self.period_s = 1.0 / rate_hz
+        self.next_s = -math.inf
+
+    def due(self) -> bool:
+        """True once per period [s of wall time]."""
+        now = time.monotonic()
+        if now < self.next_s:
+            return False
+        late = now - self.next_s >= self.period_s  # (the first call, or a stall)
+        self.next_s = now + self.period_s if late else self.next_s + self.period_s
+        return True

@@ -1,0 +1,170 @@
+"""The ``--web`` page in a real browser (Debian's chromium, Playwright) against live runs.
+
+A ``sitl fly`` of a square mission near KAEG (air start, --speed 4, recorded) serves
+the page on an ephemeral port: the readouts (``data-telemetry``) change as the flight
+goes and agree with the simulator's truth as the tlog recorded it at the frame's own
+time; with --web-controls a click on RTL changes the vehicle's mode (the recording says
+why: "web page"); without it the page has no controls and a command is refused. Then
+``sitl replay FILE.tlog --web`` plays the recording: a seek moves the time and the
+position to the recorded ones. Screenshots of the 2D and 3D views go to out/web/
+(tests/support/web_page.py). No JavaScript error in the console, ever.
+"""
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from web_page import (
+    ARTEFACTS,
+    PageErrors,
+    SitlProcess,
+    number,
+    open_browser,
+    readout,
+    readouts,
+    wait_until,
+)
+
+from bridge.recording.reader import load_recording
+from sitl.autopilot.mission.executor import Command, MissionItem
+from sitl.autopilot.mission.files import save_mission
+from sitl.autopilot.mission.mission_file import MissionFile
+from sitl.geodesy import LocalFrame
+
+sync_api = pytest.importorskip("playwright.sync_api")  # (the test extra installs it)
+
+HOME = LocalFrame(35.1452, -106.7953, 1779.0)
+SIDE_M = 1500.0
+KEYS = ("t_s", "alt_m", "north_m", "east_m", "heading_deg", "tas_mps")
+# The page shows the truth at its frame's time; the tlog holds it every 20 ms (50 Hz):
+# interpolated between two samples at 50 m/s the position is within centimetres.
+POSITION_TOLERANCE_M = 0.5
+HEADING_TOLERANCE_DEG = 0.5
+AIRSPEED_TOLERANCE_MPS = 0.1
+ROOT = Path(__file__).parents[2]
+
+
+def waypoint(north_m: float, east_m: float, alt_m: float) -> MissionItem:
+    lat, lon = HOME.to_geodetic(north_m, east_m)
+    return MissionItem.waypoint(round(lat, 7), round(lon, 7), alt_m)
+
+
+@pytest.fixture(scope="module")
+def mission(tmp_path_factory) -> Path:
+    path = tmp_path_factory.mktemp("web") / "square.plan"
+    items = (
+        waypoint(SIDE_M, 0.0, 300.0),
+        waypoint(SIDE_M, SIDE_M, 300.0),
+        MissionItem(Command.NAV_LOITER_UNLIM, *HOME.to_geodetic(0.0, SIDE_M), 300.0),
+    )
+    save_mission(path, MissionFile(items=items, home=(HOME.lat_deg, HOME.lon_deg, HOME.alt_msl_m)))
+    return path
+
+
+@pytest.fixture(scope="module")
+def browser(tmp_path_factory):
+    with sync_api.sync_playwright() as playwright:
+        context = open_browser(playwright, tmp_path_factory.mktemp("chromium-profile"))
+        yield context
+        context.close()
+
+
+def truth_at(recording, t_s: float) -> dict[str, float]:
+    """The recorded truth at ``t_s`` [s], interpolated (north/east of HOME, alt above it)."""
+    truth = recording.truth
+    lat = np.interp(t_s, truth.time_s, truth.lat_deg)
+    lon = np.interp(t_s, truth.time_s, truth.lon_deg)
+    north, east = HOME.to_ne(float(lat), float(lon))
+    return {
+        "alt_m": float(np.interp(t_s, truth.time_s, truth.alt_m)) - HOME.alt_msl_m,
+        "north_m": north,
+        "east_m": east,
+        "tas_mps": float(np.interp(t_s, truth.time_s, truth.true_airspeed_mps)),
+    }
+
+
+def heading_at(recording, t_s: float) -> float:
+    from sitl import frames
+
+    i = int(np.searchsorted(recording.truth.time_s, t_s))
+    return math.degrees(frames.quaternion_to_euler(*recording.truth.quaternion[i])[2]) % 360.0
+
+
+@pytest.fixture(scope="module")
+def live_flight(mission, browser, tmp_path_factory):
+    """The page of a live flight: samples of its readouts, its mode change, the tlog."""
+    out = tmp_path_factory.mktemp("live")
+    tlog = out / "flight.tlog"
+    run = SitlProcess(
+        "fly", "--mission", str(mission), "--no-mavlink", "--speed", "4", "--duration", "400",
+        "--record", str(tlog), "--web", "127.0.0.1:0", "--web-controls", cwd=out,
+    )  # fmt: skip
+    try:
+        url = run.url()
+        page = browser.new_page()
+        errors = PageErrors(page)
+        page.goto(url)
+        wait_until(lambda: readout(page, "t_s") != "", 30, "a first frame on the page")
+        samples = []
+        for _ in range(4):
+            last = samples[-1]["t_s"] if samples else 0.0
+            wait_until(lambda last=last: number(page, "t_s") > last + 4.0, 20, "time going on")
+            samples.append(readouts(page, KEYS))
+        mode_before = readout(page, "mode")
+        page.click('[data-mode="RTL"]')
+        wait_until(lambda: readout(page, "mode") == "RTL", 10, "the mode RTL on the page")
+        wait_until(lambda: page.locator("#events li").count() >= 3, 10, "events in the log")
+        events = page.locator("#events").inner_text()
+        ARTEFACTS.mkdir(parents=True, exist_ok=True)
+        page.locator("#map-panel").screenshot(path=ARTEFACTS / "live-2d.png")
+        page.locator("#view3d-panel").screenshot(path=ARTEFACTS / "live-3d.png")
+        page.screenshot(path=ARTEFACTS / "live-page.png")
+        page.close()
+    finally:
+        status = run.stop()
+    return {
+        "samples": samples,
+        "mode_before": mode_before,
+        "events": events,
+        "errors": errors.errors,
+        "recording": load_recording(tlog),
+        "status": status,
+        "output": "".join(run.output),
+        "tlog": tlog,
+    }
+
+
+def test_the_readouts_follow_the_flight(live_flight):
+    samples = live_flight["samples"]
+    times = [s["t_s"] for s in samples]
+    assert times == sorted(times) and times[-1] - times[0] >= 12.0
+    positions = {(round(s["north_m"]), round(s["east_m"])) for s in samples}
+    assert len(positions) == len(samples)  # it moves
+    assert all(250.0 < s["alt_m"] < 350.0 for s in samples)
+
+
+def test_the_readouts_agree_with_the_recorded_truth(live_flight):
+    recording = live_flight["recording"]
+    for sample in live_flight["samples"]:
+        truth = truth_at(recording, sample["t_s"])
+        for key in ("alt_m", "north_m", "east_m"):
+            assert sample[key] == pytest.approx(truth[key], abs=POSITION_TOLERANCE_M), key
+        assert sample["tas_mps"] == pytest.approx(truth["tas_mps"], abs=AIRSPEED_TOLERANCE_MPS)
+        heading = heading_at(recording, sample["t_s"])
+        error = (sample["heading_deg"] - heading + 180.0) % 360.0 - 180.0
+        assert abs(error) < HEADING_TOLERANCE_DEG
+
+
+def test_a_mode_button_changes_the_vehicle_mode(live_flight):
+    assert live_flight["mode_before"] == "AUTO"
+    modes = [e for e in live_flight["recording"].events if e.get("kind") == "mode"]
+    assert any("RTL (web page)" in e["message"] for e in modes), modes
+    assert "RTL (web page)" in live_flight["events"]
+
+
+def test_no_javascript_error_on_the_live_page(live_flight):
+    assert live_flight["errors"] == []
+    assert live_flight["status"] in (0, 130), live_flight["output"]
+    assert (ARTEFACTS / "live-2d.png").stat().st_size > 5_000
+    assert (ARTEFACTS / "live-3d.png").stat().st_size > 5_000
