@@ -7,6 +7,9 @@
     sitl replay FILE.tlog --gcs URL [--speed N|max]
         stream the recorded flight to a ground station (udpout:HOST:PORT, tcp:...)
         at N x real time; exit 0 once sent
+    sitl replay FILE.tlog --web [HOST:]PORT [--speed N]
+        play it in the browser page (bridge/web/playback.py: play/pause, speed, seek)
+        until Ctrl-C; exit 0
 
 A file that is not a sitl tlog: a one-line error and exit 2.
 """
@@ -46,13 +49,21 @@ def _tolerance(text: str) -> float:
 
 def register(commands: Any) -> None:
     """Add ``sitl replay`` to the ``sitl`` subcommands (argparse subparsers)."""
-    replay = commands.add_parser("replay", help="check a recorded flight's physics or stream it")
+    replay = commands.add_parser(
+        "replay", help="check a recorded flight's physics, stream it, or play it in the page"
+    )
     replay.add_argument("tlog", metavar="FILE.tlog", help="a tlog written by sitl fly --record")
     what = replay.add_mutually_exclusive_group(required=True)
     what.add_argument(
         "--check", action="store_true", help="re-run the physics and compare with the truth"
     )
     what.add_argument("--gcs", metavar="URL", help="stream to a ground station (udpout:H:P)")
+    what.add_argument(
+        "--web",
+        metavar="[HOST:]PORT",
+        help="play it in the page (play/pause, speed, seek) on HOST (default 127.0.0.1) port"
+        " PORT (0: any free one) until Ctrl-C",
+    )
     replay.add_argument(
         "--tolerance-m",
         type=_tolerance,
@@ -75,6 +86,14 @@ def run(args: argparse.Namespace) -> int:
 
     if args.gcs is not None:
         parse_gcs_url(args.gcs)  # before reading the file
+    if args.web is not None:
+        from bridge.web.options import web_options
+
+        web = web_options(args)
+        assert web is not None
+        from bridge.web.playback import serve_playback
+
+        return serve_playback(load_recording(args.tlog), web.host, web.port, args.speed)
     recording = load_recording(args.tlog)
     console = Console(stderr=True)
     with Progress(console=console, transient=True, disable=not console.is_terminal) as progress:

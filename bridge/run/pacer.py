@@ -56,6 +56,15 @@ class Pacer:
             return self.wall0
         return due
 
+    def now(self) -> float:
+        """The simulated time [s] due at the wall clock now (unpaced: the anchor's).
+
+        A playback's clock: what to show now, at ``speed`` x real time from the anchor.
+        """
+        if not self.paced:
+            return self.sim0
+        return self.sim0 + (time.monotonic() - self.wall0) * self.speed
+
     def wait(self, sim_s: float, sleep: Callable[[float], object] = time.sleep) -> None:
         """Until the wall clock reaches ``sim_s`` [s]: ``sleep(seconds)`` once if worth it.
 

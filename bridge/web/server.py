@@ -9,10 +9,10 @@ simulator's thread and hands it to the server's asyncio loop
 - ``/``: the page (``bridge/web/static``, built from ``web/`` by ``npm run build``;
   setup.py builds it at install); a 503 naming the fix when it was not built;
 - ``/ws``: a WebSocket per page. On connect a ``hello`` (whether the page may send
-  controls, whether this is a playback, the modes and fault kinds), the scene, the
-  trail so far and the recent events; then every message as published. Each page
-  has a bounded queue (``CLIENT_QUEUE``): a page that does not keep up loses the
-  oldest frames, never the simulator's time.
+  controls, whether this is a playback, the modes and fault kinds), the scene (and
+  a playback's state), the trail so far and the recent events; then every message
+  as published. Each page has a bounded queue (``CLIENT_QUEUE``): a page that does not
+  keep up loses the oldest frames, never the simulator's time.
 
 Messages from a page are JSON commands (bridge/mqtt/commands.py's grammar: mode, rtl,
 fail, wind; a playback's play, pause, speed, seek): with controls off each is answered
@@ -27,9 +27,10 @@ import asyncio
 import contextlib
 import json
 import logging
+import sys
 import threading
 from collections import deque
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Coroutine, Mapping
 from pathlib import Path
 from typing import Any
 from urllib.parse import urlsplit
@@ -51,6 +52,8 @@ TRAIL_POINTS = 6000
 EVENTS_KEPT = 200
 COMMAND_QUEUE = 100
 MAX_COMMAND_BYTES = 4096  # a command is a few dozen bytes (bridge.mqtt.commands)
+# The kinds whose last message a page that connects later is sent at once.
+STICKY = ("scene", "playback")
 START_TIMEOUT_S = 10.0
 CLOSE_TIMEOUT_S = 5.0
 
@@ -74,13 +77,14 @@ class WebServer:
         self.controls = controls
         self.static_dir = static_dir
         self._hello = {"type": "hello", "controls": controls, **(hello or {})}
-        self._scene: str | None = None
+        self._sticky: dict[str, str] = {}  # the last message of each STICKY kind
         self._trail: deque[tuple[float, float, float, float]] = deque(maxlen=TRAIL_POINTS)
         self._events: deque[str] = deque(maxlen=EVENTS_KEPT)
         self._clients: set[_Client] = set()
         self._commands: deque[dict[str, Any]] = deque(maxlen=COMMAND_QUEUE)
         self._lock = threading.Lock()
         self.playback: PlaybackHandler | None = None  # a replay's play/pause/speed/seek
+        self._tasks: set[asyncio.Future[None]] = set()
         self.loop: asyncio.AbstractEventLoop | None = None
         self._runner: web.AppRunner | None = None
         self._ready = threading.Event()
@@ -98,6 +102,10 @@ class WebServer:
         if self._error is not None:
             raise self._error
         return self
+
+    def set_hello(self, **keys: Any) -> None:
+        """Add ``keys`` to the hello of the pages that connect from now on."""
+        self._hello.update(keys)
 
     @property
     def url(self) -> str:
@@ -127,6 +135,16 @@ class WebServer:
         if self.loop is not None:
             with contextlib.suppress(RuntimeError):  # (the loop closed: the run is ending)
                 self.loop.call_soon_threadsafe(self._deliver, str(kind), text, point)
+
+    def run_soon(self, task: Callable[[], Coroutine[Any, Any, None]]) -> None:
+        """Run ``task()`` in the server's loop (a playback's clock); cancelled at close."""
+        if self.loop is not None:
+            self.loop.call_soon_threadsafe(self._start_task, task)
+
+    def _start_task(self, task: Callable[[], Coroutine[Any, Any, None]]) -> None:
+        future = asyncio.ensure_future(task())
+        self._tasks.add(future)
+        future.add_done_callback(_log_failure)
 
     def close(self) -> None:
         """Stop serving and join the thread (bounded)."""
@@ -169,6 +187,8 @@ class WebServer:
             self.port = server.sockets[0].getsockname()[1]  # type: ignore[attr-defined]
 
     async def _stop(self) -> None:
+        for task in self._tasks:
+            task.cancel()
         for client in list(self._clients):
             await client.ws.close()
         if self._runner is not None:
@@ -176,8 +196,8 @@ class WebServer:
         asyncio.get_running_loop().call_soon(asyncio.get_running_loop().stop)
 
     def _deliver(self, kind: str, text: str, point: tuple[float, ...] | None) -> None:
-        if kind == "scene":
-            self._scene = text
+        if kind in STICKY:
+            self._sticky[kind] = text
         elif kind == "event":
             self._events.append(text)
         elif kind == "reset":  # a playback's seek: the trail starts again
@@ -200,10 +220,10 @@ class WebServer:
         may_command = self.controls and _same_origin(request)
         client = _Client(ws)
         greeting = [encode({**self._hello, "controls": may_command})]  # (unbounded: once)
-        if self._scene is not None:
-            greeting.append(self._scene)
+        greeting.extend(self._sticky.values())
         greeting.append(encode({"type": "trail", "points": list(self._trail)}))
         client.queue.extend([*greeting, *self._events])
+        client.wake.set()
         self._clients.add(client)
         sender = asyncio.create_task(client.send_all())
         try:
@@ -245,6 +265,13 @@ class WebServer:
             return
         with self._lock:
             self._commands.append(data)
+
+
+def _log_failure(future: "asyncio.Future[None]") -> None:
+    """Say why a server task ended, unless it was cancelled (the server closing)."""
+    if not future.cancelled() and future.exception() is not None:
+        LOG.error("web: task failed: %r", future.exception())
+        print(f"sitl: web: error: {future.exception()!r}", file=sys.stderr, flush=True)
 
 
 def _same_origin(request: web.Request) -> bool:

@@ -168,3 +168,70 @@ def test_no_javascript_error_on_the_live_page(live_flight):
     assert live_flight["status"] in (0, 130), live_flight["output"]
     assert (ARTEFACTS / "live-2d.png").stat().st_size > 5_000
     assert (ARTEFACTS / "live-3d.png").stat().st_size > 5_000
+
+
+def seek(page, t_s: float) -> None:
+    page.evaluate(
+        "t => { const s = document.querySelector('[data-control=\"seek\"]');"
+        " s.value = String(t); s.dispatchEvent(new Event('change')); }",
+        t_s,
+    )
+
+
+@pytest.fixture(scope="module")
+def playback(live_flight, browser, tmp_path_factory):
+    """The live flight's tlog played in the page: what a seek, pause and speed show."""
+    recording = live_flight["recording"]
+    run = SitlProcess(
+        "replay",
+        str(live_flight["tlog"]),
+        "--web",
+        "127.0.0.1:0",
+        cwd=tmp_path_factory.mktemp("replay"),
+    )
+    try:
+        page = browser.new_page()
+        errors = PageErrors(page)
+        page.goto(run.url())
+        wait_until(lambda: readout(page, "t_s") != "", 30, "a first playback frame")
+        assert page.locator("#playback").is_visible()
+        assert page.locator("#controls").is_hidden()  # a playback commands no vehicle
+        page.click('[data-control="play"]')  # it plays from the start: pause
+        wait_until(
+            lambda: page.get_attribute('[data-control="play"]', "data-playing") == "false",
+            10,
+            "paused",
+        )
+        seeks = []
+        for target in (0.6 * recording.duration_s, 0.2 * recording.duration_s):
+            seek(page, target)
+            wait_until(lambda t=target: abs(number(page, "t_s") - t) < 0.05, 10, f"seek {target}")
+            seeks.append((target, readouts(page, KEYS)))
+        ARTEFACTS.mkdir(parents=True, exist_ok=True)
+        page.screenshot(path=ARTEFACTS / "playback-page.png")
+        page.select_option('[data-control="speed"]', "10")
+        page.click('[data-control="play"]')
+        t0 = number(page, "t_s")
+        wait_until(lambda: number(page, "t_s") > t0 + 10.0, 10, "playing at 10x")
+        page.close()
+    finally:
+        status = run.stop()
+    return {"seeks": seeks, "errors": errors.errors, "status": status, "output": run.output}
+
+
+def test_a_seek_moves_the_time_and_the_position_to_the_recorded_ones(playback, live_flight):
+    recording = live_flight["recording"]
+    (t1, first), (t2, second) = playback["seeks"]
+    for target, shown in ((t1, first), (t2, second)):
+        assert shown["t_s"] == pytest.approx(target, abs=0.05)
+        truth = truth_at(recording, shown["t_s"])  # (the sample itself: exact)
+        for key in ("alt_m", "north_m", "east_m"):
+            assert shown[key] == pytest.approx(truth[key], abs=0.01), key
+    assert (
+        math.hypot(first["north_m"] - second["north_m"], first["east_m"] - second["east_m"]) > 200
+    )
+
+
+def test_no_javascript_error_in_the_playback(playback):
+    assert playback["errors"] == []
+    assert playback["status"] == 0, playback["output"]
