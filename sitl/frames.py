@@ -138,3 +138,17 @@ def quaternion_rates(
 def wrap_pi(angle_rad: float) -> float:
     """An angle [rad] wrapped into [-pi, pi)."""
     return (angle_rad + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def euler_rates(
+    phi: float, theta: float, p: float, q: float, r: float
+) -> tuple[float, float, float]:
+    """The Euler angles' rates (phi', theta', psi') [rad/s] of body rates p, q, r [rad/s].
+
+    The kinematic equations of the book's 3-2-1 angles: phi' = p + (q sin phi + r cos phi)
+    tan theta, theta' = q cos phi - r sin phi, psi' = (q sin phi + r cos phi) / cos theta
+    (singular at theta = +-90 deg, where the heading is not defined).
+    """
+    s, c = math.sin(phi), math.cos(phi)
+    turn = q * s + r * c
+    return p + turn * math.tan(theta), q * c - r * s, turn / math.cos(theta)

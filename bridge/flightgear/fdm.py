@@ -13,7 +13,9 @@ gear_compression [3 each]; uint32 cur_time [s, Unix], int32 warp [s], float visi
 [m]; float elevator, elevator_trim_tab, left_flap, right_flap, left_aileron,
 right_aileron, rudder, nose_wheel, speedbrake, spoilers (normalised).
 
-Ours: phidot, thetadot, psidot carry the body rates p, q, r (FRD); the surfaces are the
+FlightGear fills vcas from get_V_calibrated_kts and phidot, thetadot, psidot from the
+Euler angles' rates (its native_fdm.cxx), so do we (pymavlink's fgFDM labels vcas fps:
+FlightGear's own code is the reference). The surfaces are the
 simulator's normalised controls (the book's signs: FlightGear's c172p moves its
 surfaces the same way for the same sign: positive elevator trailing edge down, pitch
 down); the gear is fixed and down; one engine, running unless failed.
@@ -88,7 +90,7 @@ def pack(x: FdmInput) -> bytes:
         heading,
         alpha,
         beta,
-        *x.rates_body_radps,
+        *frames.euler_rates(roll, pitch, *x.rates_body_radps),
         x.cas_mps / KNOT_MPS,
         -vd * ft,
         vn * ft,

@@ -51,6 +51,7 @@ from sitl.sim.world import World, WorldConfig
 
 if TYPE_CHECKING:
     from bridge.recording.recorder import TlogRecorder
+    from bridge.run.views import RunViews
 
 # Default home: Albuquerque Double Eagle II (KAEG), runway 04, WGS-84.
 HOME_LAT_DEG = 35.1452
@@ -59,6 +60,9 @@ HOME_ELEVATION_M = 1779.0
 HOME_HEADING_DEG = 40.0
 AIR_START_HEIGHT_M = 300.0  # above the field
 AIR_START_SPEED_MPS = 44.0
+# The circle the page draws for a loiter: PX4's NAV_LOITER_RAD default [m] (PX4 v1.17's
+# navigator parameters).
+PX4_LOITER_RADIUS_M = 80.0
 LOCKSTEP_TIMEOUT_S = 0.010
 # Until PX4's first answer the simulator runs at most at real time (as Gazebo does): at
 # --speed max a PX4 (or client) that takes seconds to start would come up to a backlog
@@ -102,6 +106,8 @@ class FlyRequest:
     baud: int = DEFAULT_BAUD
     # tlog path (bridge.recording.recorder): config, controls, truth, events
     record: str | None = None
+    # --web and --flightgear (bridge.run.views), as parsed; None: neither
+    views_args: argparse.Namespace | None = None
 
 
 def parse_device(text: str) -> tuple[str, int]:
@@ -193,18 +199,40 @@ def _serve(request: FlyRequest, out: IO[str], stop: StopFlag) -> int:
             raise ValueError(f"--record {request.record}: {error.strerror or error}") from None
         _say(out, f"sitl: recording to {request.record}")
     ended = 0
+    views = None
     try:
+        views = _views(request, out)
         if _accept(link, stop):
             _say(out, "sitl: PX4 connected")
-            ended = _loop(request, world, link, controls, out, recorder, stop)
+            ended = _loop(request, world, link, controls, out, recorder, stop, views)
         else:
             _say(out, f"sitl: {stop.name} before PX4 connected; run ended")
     finally:
         link.close()
         if recorder is not None:
             recorder.close()
+        if views is not None:
+            views.close()
         _say(out, f"sitl: stats {link.stats.line()}")
     return ended
+
+
+def _views(request: FlyRequest, out: IO[str]) -> "RunViews | None":
+    """The page and FlightGear output the arguments ask for (bridge.run.views)."""
+    if request.views_args is None:
+        return None
+    from bridge.run.views import RunViews
+    from sitl.geodesy import LocalFrame
+
+    return RunViews.from_args(
+        request.views_args,
+        home=LocalFrame(request.lat_deg, request.lon_deg, request.field_elevation_m),
+        aircraft=request.aircraft,
+        heading_rad=math.radians(request.heading_deg),
+        loiter_radius_m=PX4_LOITER_RADIUS_M,
+        source="px4",
+        say=lambda line: _say(out, line),
+    )
 
 
 def _accept(link: Px4Link, stop: StopFlag) -> bool:
@@ -223,6 +251,7 @@ def _loop(
     out: IO[str],
     recorder: "TlogRecorder | None" = None,
     stop: StopFlag | None = None,
+    views: "RunViews | None" = None,
 ) -> int:
     """Step, send, pace, wait until the end (or ``stop`` is set); returns the exit status.
 
@@ -257,6 +286,8 @@ def _loop(
             steps += 1
             if recorder is not None:
                 recorder.record_world(world, controls)
+            if views is not None:
+                views.after_step(world, controls, {"mode": "PX4", "armed": link.armed})
             latch.update(readings)
             now_s = simulation.time_s
             answers_before = stats.actuator_controls
@@ -405,5 +436,6 @@ def fly_from_args(args: argparse.Namespace) -> int:
         device=device,
         baud=baud,
         record=getattr(args, "record", None),
+        views_args=args,
     )
     return fly(request)

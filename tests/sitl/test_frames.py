@@ -297,3 +297,16 @@ def test_wrap_pi() -> None:
         assert -math.pi <= w < math.pi
         assert math.sin(w) == pytest.approx(math.sin(a), abs=1e-14)
         assert math.cos(w) == pytest.approx(math.cos(a), abs=1e-14)
+
+
+def test_euler_rates_are_the_derivative_of_the_angles_the_quaternion_flies():
+    phi, theta, psi = math.radians(25.0), math.radians(-8.0), math.radians(120.0)
+    p, q, r = 0.3, -0.1, 0.2
+    quat = frames.euler_to_quaternion(phi, theta, psi)
+    dt = 1e-6
+    dq = frames.quaternion_rates(*quat, p, q, r)
+    later = [a + dt * b for a, b in zip(quat, dq, strict=True)]
+    norm = math.sqrt(sum(x * x for x in later))
+    after = frames.quaternion_to_euler(*(x / norm for x in later))
+    expected = [(b - a) / dt for a, b in zip((phi, theta, psi), after, strict=True)]
+    assert frames.euler_rates(phi, theta, p, q, r) == pytest.approx(expected, rel=1e-4)
