@@ -46,3 +46,32 @@ def test_max_speed_never_waits_and_a_bad_speed_is_refused():
     assert slept == []
     with pytest.raises(ValueError, match="speed"):
         Pacer(0.0)
+
+
+def test_now_is_the_simulated_time_due_at_the_wall_clock():
+    pacer = Pacer(10.0)
+    pacer.start(100.0)
+    pacer.wall0 -= 2.0  # two wall seconds ago
+    assert pacer.now() == pytest.approx(120.0, abs=0.1)
+    assert Pacer(math.inf).now() == 0.0  # unpaced: the anchor
+
+
+def test_a_wall_ticker_is_due_once_per_period(monkeypatch):
+    from bridge.run import pacer as pacer_module
+    from bridge.run.pacer import WallTicker
+
+    clock = [1000.0]
+    monkeypatch.setattr(pacer_module.time, "monotonic", lambda: clock[0])
+    ticker = WallTicker(20.0)
+    assert ticker.due()  # at once
+    assert not ticker.due()
+    clock[0] += 0.049
+    assert not ticker.due()
+    clock[0] += 0.002
+    assert ticker.due() and not ticker.due()
+    clock[0] += 10.0  # a stall: one tick, then the period from now (no burst)
+    assert ticker.due() and not ticker.due()
+    clock[0] += 0.051
+    assert ticker.due()
+    with pytest.raises(ValueError, match="rate"):
+        WallTicker(0.0)
