@@ -105,6 +105,7 @@ function logEvent(e: { t_s: number; source: string; message: string }): void {
 
 function onMessage(text: string): void {
   const m = JSON.parse(text);
+  dirty = true;
   switch (m.type) {
     case "hello": onHello(m); break;
     case "scene": scene = m; map.view = null; view3d?.setScene(m); break;
@@ -150,11 +151,24 @@ for (const b of document.querySelectorAll<HTMLButtonElement>("[data-camera]")) {
   });
 }
 
+// Drawn once per animation frame at most, and only when something changed (a frame
+// from the server, a resize, a camera or zoom change): the page costs the machine
+// little CPU (its frames come at 20 Hz; a software-rendered WebGL at 60 Hz would not).
+let dirty = true;
+const changed = (): void => { dirty = true; };
+window.addEventListener("resize", changed);
+for (const el of [document.getElementById("map")!, document.getElementById("view3d")!]) {
+  for (const kind of ["wheel", "pointermove", "dblclick", "click"]) el.addEventListener(kind, changed);
+}
+
 function draw(): void {
-  map.draw(scene, trail, frame);
-  drawInstruments(adi, frame);
-  if (view3d !== null && frame !== null) view3d.update(frame, trail.points);
-  view3d?.render();
+  if (dirty) {
+    dirty = false;
+    map.draw(scene, trail, frame);
+    drawInstruments(adi, frame);
+    if (view3d !== null && frame !== null) view3d.update(frame, trail.points);
+    view3d?.render();
+  }
   requestAnimationFrame(draw);
 }
 

@@ -1,0 +1,181 @@
+"""The cost of ``--web`` with one browser watching: the main job and the PX4 lockstep.
+
+Both measured in this process, round by round alternately with and without the page
+(the machines are shared and noisy: only ratios measured together mean anything):
+
+- the main job: the README's ``sitl fly --mission missions/book-scenario.plan --speed
+  max`` (bridge.run.builtin.run, ``--no-mavlink``), its speed-up (simulated over wall
+  seconds) and CPU time, with a WebService on a WebServer that a headless chromium
+  (Debian's, tests/support/web_page.py's flags) has open, against none;
+- the lockstep: ``sitl fly --autopilot px4 --speed max`` against bench_px4_link.py's
+  peer (C when a compiler is found), wall and CPU time per step from PX4's connection
+  to the end, with ``--web`` and the page open (the peer starts once the page is
+  live), against none. The simulator, its server thread and the peer share one CPU
+  (``--unpinned``: not); chromium runs wherever the OS places it.
+
+The server's thread and the frames' JSON are in this process's CPU time; chromium's
+rendering runs in its own processes, on the same two cores. Target: each ratio
+within 5% (``TARGET_RATIO``, issue 16). The flights must be the same (a page never
+changes a flight): the main job's summaries are compared.
+
+    python benchmarks/bench_web.py [--rounds 3] [--seconds 20]
+"""
+
+import argparse
+import io
+import math
+import os
+import statistics
+import sys
+import tempfile
+import time
+from dataclasses import replace
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path[:0] = [str(ROOT), str(ROOT / "tests" / "support"), str(ROOT / "benchmarks")]
+
+from bench_px4_link import SITL_DT_S, _request, _start, peer_command, warm_up  # noqa: E402
+from web_page import PageErrors, open_browser  # noqa: E402
+
+from bridge.run.builtin import BuiltinRequest, load_plan, run  # noqa: E402
+from bridge.web.server import WebServer  # noqa: E402
+from bridge.web.service import WebService, hello  # noqa: E402
+from sitl.profile.aircraft import load_aircraft  # noqa: E402
+
+MISSION = ROOT / "missions" / "book-scenario.plan"
+TARGET_RATIO = 0.95  # of the speed without the page
+TIMING = frozenset({"wall_time_s", "cpu_time_s", "speedup"})
+
+
+class SharedWebService(WebService):
+    """A WebService whose server outlives the flight (the page stays open across rounds)."""
+
+    def close(self) -> None:
+        """Leave the server running."""
+
+
+def main_job(server: WebServer | None) -> dict:
+    """One main-job flight (with a page on ``server``, or none): its summary."""
+    request = BuiltinRequest(
+        aircraft=load_aircraft("c172"), mission=load_plan(str(MISSION)), speed=math.inf
+    )
+
+    def services(loop):
+        return [SharedWebService(server, loop, loop.world.config.aircraft)] if server else []
+
+    return run(request, services, out=io.StringIO()).to_json()
+
+
+class PeerStarter(io.TextIOBase):
+    """The PX4 runner's output: opens the page (when asked) and then starts the peer."""
+
+    def __init__(self, peer: list[str], page) -> None:
+        self.peer_command, self.page = peer, page
+        self.port: int | None = None
+        self.peer = None
+        self.connected_at = self.connected_cpu = 0.0
+
+    def write(self, text: str) -> int:
+        if "listening for PX4 on" in text:
+            self.port = int(text.strip().rsplit(":", 1)[1])
+            if self.page is None:
+                self.peer = _start(self.peer_command, self.port)
+        if "web page at" in text and self.page is not None:
+            url = text.split("web page at ", 1)[1].split()[0]
+            self.page.goto(url)
+            self.page.wait_for_selector('#status[data-status="live"]', timeout=30_000)
+            assert self.port is not None
+            self.peer = _start(self.peer_command, self.port)
+        if "PX4 connected" in text:
+            self.connected_at, self.connected_cpu = time.perf_counter(), time.process_time()
+        return len(text)
+
+
+def lockstep(seconds: float, peer: list[str], page) -> tuple[float, float]:
+    """Wall and CPU [us] per lockstep step (with ``--web`` and ``page`` watching, or none)."""
+    from bridge.px4.run import fly
+
+    views = argparse.Namespace(web="127.0.0.1:0", web_controls=False, flightgear=None)
+    request = replace(_request(seconds), views_args=views if page is not None else None)
+    out = PeerStarter(peer, page)
+    fly(request, out)
+    wall, cpu = time.perf_counter() - out.connected_at, time.process_time() - out.connected_cpu
+    if out.peer is not None:
+        out.peer.wait(timeout=30)
+    steps = round(seconds / SITL_DT_S)
+    return wall / steps * 1e6, cpu / steps * 1e6
+
+
+def main() -> None:
+    """Run the rounds and print the ratios."""
+    from playwright.sync_api import sync_playwright
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--seconds", type=float, default=20.0, help="lockstep: simulated s")
+    parser.add_argument(
+        "--unpinned",
+        action="store_true",
+        help="leave the simulator (and the peer) where the OS places them; by default both"
+        " share one CPU, as bench_px4_link.py's one-core placement: across CPUs an idle"
+        " CPU's wake-up dominates the lockstep, and a busy browser would seem to speed it up",
+    )
+    args = parser.parse_args()
+    warm_up()
+    main_job(None)  # (the kernels compiled or loaded)
+    with tempfile.TemporaryDirectory() as tmp, sync_playwright() as playwright:
+        peer, peer_kind = peer_command("c", Path(tmp))
+        browser = open_browser(playwright, Path(tmp) / "profile")
+        page = browser.new_page()
+        errors = PageErrors(page)
+        if not args.unpinned:  # (chromium, started before, stays on every CPU)
+            os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
+        server = WebServer("127.0.0.1", 0, hello=hello()).start()
+        page.goto(server.url)
+        page.wait_for_selector('#status[data-status="live"]', timeout=30_000)
+        speed: dict[str, list[float]] = {"without": [], "with": []}
+        cpu: dict[str, list[float]] = {"without": [], "with": []}
+        step: dict[str, list[tuple[float, float]]] = {"without": [], "with": []}
+        reference = None
+        for k in range(args.rounds):
+            page.goto(server.url)  # (back from the lockstep's page)
+            page.wait_for_selector('#status[data-status="live"]', timeout=30_000)
+            for name, on in (("without", None), ("with", server)):
+                sent = server.sent
+                summary = main_job(on)
+                if on is not None:
+                    assert server.sent > sent, "the page got no frames"
+                flown = {key: v for key, v in summary.items() if key not in TIMING}
+                if reference is None:
+                    reference = flown
+                assert flown == reference, "a different flight"
+                speed[name].append(summary["sim_time_s"] / summary["wall_time_s"])
+                cpu[name].append(summary["sim_time_s"] / summary["cpu_time_s"])
+            for name, watching in (("without", None), ("with", page)):
+                step[name].append(lockstep(args.seconds, peer, watching))
+            print(
+                f"round {k + 1}: main job {speed['with'][-1]:.0f}x / {speed['without'][-1]:.0f}x,"
+                f" lockstep {step['with'][-1][0]:.0f} / {step['without'][-1][0]:.0f} us per step",
+                flush=True,
+            )
+        server.close()
+        browser.close()
+    main_ratio = statistics.median(speed["with"]) / statistics.median(speed["without"])
+    main_cpu = statistics.median(cpu["with"]) / statistics.median(cpu["without"])
+    lock_ratio = statistics.median(w for w, _ in step["without"]) / statistics.median(
+        w for w, _ in step["with"]
+    )
+    lock_cpu = statistics.median(c for _, c in step["without"]) / statistics.median(
+        c for _, c in step["with"]
+    )
+    print(f"main job with the page / without: {main_ratio:.3f} of the speed-up"
+          f" ({main_cpu:.3f} of the CPU speed-up); target >= {TARGET_RATIO}")  # fmt: skip
+    print(f"PX4 lockstep ({peer_kind} peer) with the page / without: {lock_ratio:.3f} of the"
+          f" steps/s ({lock_cpu:.3f} of the CPU per step); target >= {TARGET_RATIO}")  # fmt: skip
+    if errors.errors:
+        print(f"JavaScript errors: {errors.errors}")
+
+
+if __name__ == "__main__":
+    main()
