@@ -31,6 +31,7 @@ import tempfile
 import time
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path[:0] = [str(ROOT), str(ROOT / "tests" / "support"), str(ROOT / "benchmarks")]
@@ -39,8 +40,10 @@ from bench_px4_link import SITL_DT_S, _request, _start, peer_command, warm_up  #
 from web_page import PageErrors, open_browser  # noqa: E402
 
 from bridge.run.builtin import BuiltinRequest, load_plan, run  # noqa: E402
+from bridge.run.service import Service  # noqa: E402
 from bridge.web.server import WebServer  # noqa: E402
 from bridge.web.service import WebService, hello  # noqa: E402
+from sitl.autopilot.flight.loop import FlightLoop  # noqa: E402
 from sitl.profile.aircraft import load_aircraft  # noqa: E402
 
 MISSION = ROOT / "missions" / "book-scenario.plan"
@@ -61,7 +64,7 @@ def main_job(server: WebServer | None) -> dict:
         aircraft=load_aircraft("c172"), mission=load_plan(str(MISSION)), speed=math.inf
     )
 
-    def services(loop):
+    def services(loop: FlightLoop) -> list[Service]:
         return [SharedWebService(server, loop, loop.world.config.aircraft)] if server else []
 
     return run(request, services, out=io.StringIO()).to_json()
@@ -70,7 +73,7 @@ def main_job(server: WebServer | None) -> dict:
 class PeerStarter(io.TextIOBase):
     """The PX4 runner's output: opens the page (when asked) and then starts the peer."""
 
-    def __init__(self, peer: list[str], page) -> None:
+    def __init__(self, peer: list[str], page: Any) -> None:
         self.peer_command, self.page = peer, page
         self.port: int | None = None
         self.peer = None
@@ -92,7 +95,7 @@ class PeerStarter(io.TextIOBase):
         return len(text)
 
 
-def lockstep(seconds: float, peer: list[str], page) -> tuple[float, float]:
+def lockstep(seconds: float, peer: list[str], page: Any) -> tuple[float, float]:
     """Wall and CPU [us] per lockstep step (with ``--web`` and ``page`` watching, or none)."""
     from bridge.px4.run import fly
 
