@@ -3,7 +3,8 @@
     sitl report FILE.tlog -o DIR
 
 writes ground_track.png, altitude.png, airspeed.png, attitude.png, controls.png,
-track.kml and summary.json into DIR (bridge/recording/report.py). A file that is not a sitl
+track.kml, summary.json and web_page.sh (the flight in the browser page: sitl replay
+--web) into DIR (bridge/recording/report.py). A file that is not a sitl
 recording: a one-line error and exit 2.
 """
 

@@ -17,6 +17,7 @@ state, no display).
 """
 
 import json
+import shlex
 import math
 from dataclasses import replace
 from pathlib import Path
@@ -291,4 +292,22 @@ def write_report(recording: Recording, out_dir: str | Path) -> list[Path]:
     kml.write_text(kml_text(recording), encoding="utf-8")
     summary_path = out / "summary.json"
     summary_path.write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
-    return [*written, kml, summary_path]
+    page = out / WEB_PAGE_SCRIPT
+    page.write_text(web_page_script(recording.path), encoding="utf-8")
+    page.chmod(0o755)
+    return [*written, kml, summary_path, page]
+
+
+WEB_PAGE_SCRIPT = "web_page.sh"
+DEFAULT_WEB_ADDRESS = "127.0.0.1:8080"
+
+
+def web_page_script(tlog: Path) -> str:
+    """A shell script that opens the flight in the page (sitl replay --web; [HOST:]PORT $1)."""
+    path = shlex.quote(str(Path(tlog).resolve()))
+    return (
+        "#!/bin/sh\n"
+        "# This flight in the browser page (bridge/web/playback.py): play, pause, speed, seek.\n"
+        f"# Then open http://{DEFAULT_WEB_ADDRESS}/ (or the [HOST:]PORT given as $1).\n"
+        f'exec sitl replay {path} --web "${{1:-{DEFAULT_WEB_ADDRESS}}}"\n'
+    )

@@ -1,6 +1,6 @@
 """The ``--web`` page in a real browser (Debian's chromium, Playwright) against live runs.
 
-A ``sitl fly`` of a square mission near KAEG (air start, --speed 4, recorded) serves
+A ``sitl fly`` of a square mission near KAEG (air start, --speed 10, recorded) serves
 the page on an ephemeral port: the readouts (``data-telemetry``) change as the flight
 goes and agree with the simulator's truth as the tlog recorded it at the frame's own
 time; with --web-controls a click on RTL changes the vehicle's mode (the recording says
@@ -97,7 +97,7 @@ def live_flight(mission, browser, tmp_path_factory):
     out = tmp_path_factory.mktemp("live")
     tlog = out / "flight.tlog"
     run = SitlProcess(
-        "fly", "--mission", str(mission), "--no-mavlink", "--speed", "4", "--duration", "400",
+        "fly", "--mission", str(mission), "--no-mavlink", "--speed", "10", "--duration", "400", "--wind", "6@250",
         "--record", str(tlog), "--web", "127.0.0.1:0", "--web-controls", cwd=out,
     )  # fmt: skip
     try:
@@ -109,7 +109,7 @@ def live_flight(mission, browser, tmp_path_factory):
         samples = []
         for _ in range(4):
             last = samples[-1]["t_s"] if samples else 0.0
-            wait_until(lambda last=last: number(page, "t_s") > last + 4.0, 20, "time going on")
+            wait_until(lambda last=last: number(page, "t_s") > last + 9.0, 20, "time going on")
             samples.append(readouts(page, KEYS))
         mode_before = readout(page, "mode")
         page.click('[data-mode="RTL"]')
@@ -138,7 +138,7 @@ def live_flight(mission, browser, tmp_path_factory):
 def test_the_readouts_follow_the_flight(live_flight):
     samples = live_flight["samples"]
     times = [s["t_s"] for s in samples]
-    assert times == sorted(times) and times[-1] - times[0] >= 12.0
+    assert times == sorted(times) and times[-1] - times[0] >= 27.0
     positions = {(round(s["north_m"]), round(s["east_m"])) for s in samples}
     assert len(positions) == len(samples)  # it moves
     assert all(250.0 < s["alt_m"] < 350.0 for s in samples)

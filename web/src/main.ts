@@ -33,7 +33,7 @@ function setReadout(key: string, value: unknown): void {
     if (el instanceof HTMLMeterElement) { el.value = typeof value === "number" ? value : 0; }
     else if (typeof value === "number") el.textContent = key === "t_s" ? clock(value) : fmt(value, DECIMALS[key] ?? 1);
     else if (typeof value === "boolean") el.textContent = key === "armed" ? (value ? "ARMED" : "disarmed") : String(value);
-    else el.textContent = value === null || value === undefined ? "--" : String(value);
+    else el.textContent = value === null || value === undefined ? (key === "phase" ? "" : "--") : String(value);
     el.dataset.value = value === null || value === undefined ? "" : String(value);
   }
 }

@@ -38,8 +38,10 @@ def png_size(path):
 
 def test_sitl_report_writes_plots_kml_and_summary(report):
     out = report
-    names = {*PLOTS, "track.kml", "summary.json"}
+    names = {*PLOTS, "track.kml", "summary.json", "web_page.sh"}
     assert {p.name for p in out.iterdir()} == names
+    script = (out / "web_page.sh").read_text()
+    assert "sitl replay " in script and "--web" in script and script.startswith("#!/bin/sh")
     for name in PLOTS:
         assert png_size(out / name) == (1000, 600)  # 10 x 6 in at 100 dpi
         assert (out / name).stat().st_size > 10_000  # something drawn
