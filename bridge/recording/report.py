@@ -17,8 +17,8 @@ state, no display).
 """
 
 import json
-import shlex
 import math
+import shlex
 from dataclasses import replace
 from pathlib import Path
 from typing import Any

@@ -97,8 +97,8 @@ def live_flight(mission, browser, tmp_path_factory):
     out = tmp_path_factory.mktemp("live")
     tlog = out / "flight.tlog"
     run = SitlProcess(
-        "fly", "--mission", str(mission), "--no-mavlink", "--speed", "10", "--duration", "400", "--wind", "6@250",
-        "--record", str(tlog), "--web", "127.0.0.1:0", "--web-controls", cwd=out,
+        "fly", "--mission", str(mission), "--no-mavlink", "--speed", "10", "--duration", "400",
+        "--wind", "6@250", "--record", str(tlog), "--web", "127.0.0.1:0", "--web-controls", cwd=out,
     )  # fmt: skip
     try:
         url = run.url()
