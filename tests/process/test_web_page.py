@@ -11,6 +11,7 @@ position to the recorded ones. Screenshots of the 2D and 3D views go to out/web/
 """
 
 import math
+import time
 from pathlib import Path
 
 import numpy as np
@@ -43,6 +44,7 @@ POSITION_TOLERANCE_M = 0.5
 HEADING_TOLERANCE_DEG = 0.5
 AIRSPEED_TOLERANCE_MPS = 0.1
 ROOT = Path(__file__).parents[2]
+PUSH_WINDOW_S = 2.0  # wall seconds over which the page counts its frames
 
 
 def waypoint(north_m: float, east_m: float, alt_m: float) -> MissionItem:
@@ -111,6 +113,12 @@ def live_flight(mission, browser, tmp_path_factory):
             last = samples[-1]["t_s"] if samples else 0.0
             wait_until(lambda last=last: number(page, "t_s") > last + 9.0, 20, "time going on")
             samples.append(readouts(page, KEYS))
+        frames = page.get_attribute("#status", "data-frames")
+        wall0 = time.monotonic()
+        wait_until(lambda: time.monotonic() - wall0 >= PUSH_WINDOW_S, PUSH_WINDOW_S + 1, "a wait")
+        frames_per_s = (int(page.get_attribute("#status", "data-frames")) - int(frames)) / (
+            time.monotonic() - wall0
+        )
         mode_before = readout(page, "mode")
         page.click('[data-mode="RTL"]')
         wait_until(lambda: readout(page, "mode") == "RTL", 10, "the mode RTL on the page")
@@ -124,6 +132,7 @@ def live_flight(mission, browser, tmp_path_factory):
     finally:
         status = run.stop()
     return {
+        "frames_per_s": frames_per_s,
         "samples": samples,
         "mode_before": mode_before,
         "events": events,
@@ -142,6 +151,11 @@ def test_the_readouts_follow_the_flight(live_flight):
     positions = {(round(s["north_m"]), round(s["east_m"])) for s in samples}
     assert len(positions) == len(samples)  # it moves
     assert all(250.0 < s["alt_m"] < 350.0 for s in samples)
+
+
+def test_frames_come_at_the_pages_wall_rate_at_ten_times_real_time(live_flight):
+    # 20 Hz of wall time (bridge.web.service.PAGE_RATE_HZ), not 10 x 20 Hz: the issue's 10-30
+    assert 10.0 <= live_flight["frames_per_s"] <= 30.0
 
 
 def test_the_readouts_agree_with_the_recorded_truth(live_flight):

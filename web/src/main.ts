@@ -80,8 +80,12 @@ function onHello(h: Hello): void {
   }
 }
 
+let framesReceived = 0;
+
 function onFrame(f: Frame): void {
   frame = f;
+  framesReceived++;
+  document.getElementById("status")!.dataset.frames = String(framesReceived);
   trail.add([f.t_s, f.north_m, f.east_m, f.alt_m]);
   for (const [k, v] of Object.entries(f)) if (k !== "type") setReadout(k, v);
   const wind = windFrom(f.wind_n_mps, f.wind_e_mps);
