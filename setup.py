@@ -43,7 +43,7 @@ def _page_is_current() -> bool:
     if not index.is_file():
         return False
     built = index.stat().st_mtime
-    sources = [WEB_SOURCES / "index.html", WEB_SOURCES / "package-lock.json"]
+    sources = [WEB_SOURCES / name for name in ("index.html", "package-lock.json", "vite.config.ts")]
     sources += list((WEB_SOURCES / "src").rglob("*"))
     return all(not p.exists() or p.stat().st_mtime <= built for p in sources)
 

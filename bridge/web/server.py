@@ -161,6 +161,7 @@ class WebServer:
             loop.run_until_complete(self._serve())
         except BaseException as error:  # the bind failed: told to start()
             self._error = error
+            loop.close()
             self._ready.set()
             return
         self.loop = loop
