@@ -6,7 +6,9 @@ Both measured in this process, round by round alternately with and without the p
 - the main job: the README's ``sitl fly --mission missions/book-scenario.plan --speed
   max`` (bridge.run.builtin.run, ``--no-mavlink``), its speed-up (simulated over wall
   seconds) and CPU time, with a WebService on a WebServer that a headless chromium
-  (Debian's, tests/support/web_page.py's flags) has open, against none;
+  (Debian's, tests/support/web_page.py's flags) has open, and with one that only a
+  WebSocket client in another process reads (a browser on another machine), against
+  none;
 - the lockstep: ``sitl fly --autopilot px4 --speed max`` against bench_px4_link.py's
   peer (C when a compiler is found), wall and CPU time per step from PX4's connection
   to the end, with ``--web`` and the page open (the peer starts once the page is
@@ -14,11 +16,12 @@ Both measured in this process, round by round alternately with and without the p
   (``--unpinned``: not); chromium runs wherever the OS places it.
 
 The server's thread and the frames' JSON are in this process's CPU time; chromium's
-rendering runs in its own processes, on the same two cores. Target: each ratio
+rendering runs in its own processes, on the same machine (measured here: some 30% of
+a core at 20 frames/s with SwiftShader's software WebGL, half of it the 3D view). Target: each ratio
 within 5% (``TARGET_RATIO``, issue 16). The flights must be the same (a page never
 changes a flight): the main job's summaries are compared.
 
-    python benchmarks/bench_web.py [--rounds 3] [--seconds 20]
+    python benchmarks/bench_web.py [--rounds 3] [--seconds 120] [--unpinned]
 """
 
 import argparse
@@ -26,6 +29,7 @@ import io
 import math
 import os
 import statistics
+import subprocess
 import sys
 import tempfile
 import time
@@ -47,6 +51,17 @@ from sitl.autopilot.flight.loop import FlightLoop  # noqa: E402
 from sitl.profile.aircraft import load_aircraft  # noqa: E402
 
 MISSION = ROOT / "missions" / "book-scenario.plan"
+# A page elsewhere (another machine's browser costs this one only the WebSocket): a
+# client process that reads every message until the server closes.
+SOCKET_CLIENT = """
+import asyncio, sys, aiohttp
+async def main():
+    async with aiohttp.ClientSession() as s, s.ws_connect(sys.argv[1] + "ws") as ws:
+        print("connected", flush=True)
+        async for _ in ws:
+            pass
+asyncio.run(main())
+"""
 TARGET_RATIO = 0.95  # of the speed without the page
 TIMING = frozenset({"wall_time_s", "cpu_time_s", "speedup"})
 
@@ -116,7 +131,7 @@ def main() -> None:
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rounds", type=int, default=3)
-    parser.add_argument("--seconds", type=float, default=20.0, help="lockstep: simulated s")
+    parser.add_argument("--seconds", type=float, default=120.0, help="lockstep: simulated s")
     parser.add_argument(
         "--unpinned",
         action="store_true",
@@ -137,14 +152,21 @@ def main() -> None:
         server = WebServer("127.0.0.1", 0, hello=hello()).start()
         page.goto(server.url)
         page.wait_for_selector('#status[data-status="live"]', timeout=30_000)
-        speed: dict[str, list[float]] = {"without": [], "with": []}
-        cpu: dict[str, list[float]] = {"without": [], "with": []}
+        client = subprocess.Popen(
+            [sys.executable, "-c", SOCKET_CLIENT, server.url], stdout=subprocess.PIPE, text=True
+        )
+        assert client.stdout is not None and client.stdout.readline().strip() == "connected"
+        speed: dict[str, list[float]] = {"without": [], "socket": [], "with": []}
+        cpu: dict[str, list[float]] = {"without": [], "socket": [], "with": []}
         step: dict[str, list[tuple[float, float]]] = {"without": [], "with": []}
         reference = None
         for k in range(args.rounds):
-            page.goto(server.url)  # (back from the lockstep's page)
-            page.wait_for_selector('#status[data-status="live"]', timeout=30_000)
-            for name, on in (("without", None), ("with", server)):
+            for name, on in (("without", None), ("socket", server), ("with", server)):
+                if name == "socket":  # (the browser away: the socket client alone)
+                    page.goto("about:blank")
+                if name == "with":
+                    page.goto(server.url)
+                    page.wait_for_selector('#status[data-status="live"]', timeout=30_000)
                 sent = server.sent
                 summary = main_job(on)
                 if on is not None:
@@ -163,6 +185,7 @@ def main() -> None:
                 flush=True,
             )
         server.close()
+        client.wait(timeout=30)
         browser.close()
     main_ratio = statistics.median(speed["with"]) / statistics.median(speed["without"])
     main_cpu = statistics.median(cpu["with"]) / statistics.median(cpu["without"])
@@ -172,6 +195,11 @@ def main() -> None:
     lock_cpu = statistics.median(c for _, c in step["without"]) / statistics.median(
         c for _, c in step["with"]
     )
+    socket_ratio = statistics.median(speed["socket"]) / statistics.median(speed["without"])
+    socket_cpu = statistics.median(cpu["socket"]) / statistics.median(cpu["without"])
+    print(f"main job with a WebSocket client (another process) reading every frame / without:"
+          f" {socket_ratio:.3f} of the speed-up ({socket_cpu:.3f} of the CPU speed-up);"
+          f" target >= {TARGET_RATIO}")  # fmt: skip
     print(f"main job with the page / without: {main_ratio:.3f} of the speed-up"
           f" ({main_cpu:.3f} of the CPU speed-up); target >= {TARGET_RATIO}")  # fmt: skip
     print(f"PX4 lockstep ({peer_kind} peer) with the page / without: {lock_ratio:.3f} of the"

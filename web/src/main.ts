@@ -15,7 +15,7 @@ const map = new MapView(document.getElementById("map") as HTMLCanvasElement, par
 const adi = document.getElementById("adi") as HTMLCanvasElement;
 let view3d: View3D | null = null;
 try {
-  view3d = new View3D(document.getElementById("view3d")!);
+  if (params.get("3d") !== "off") view3d = new View3D(document.getElementById("view3d")!); // ?3d=off: no 3D
 } catch (error) {
   document.getElementById("view3d")!.textContent = "3D view: WebGL is not available in this browser";
   console.warn("3D view off:", error);

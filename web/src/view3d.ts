@@ -34,7 +34,7 @@ export class View3D {
   span = 11;
 
   constructor(public host: HTMLElement) {
-    this.renderer = new THREE.WebGLRenderer({ antialias: true });
+    this.renderer = new THREE.WebGLRenderer({ antialias: false, powerPreference: "low-power" });
     host.appendChild(this.renderer.domElement);
     this.scene.background = new THREE.Color(0x9cc3e6);
     this.scene.fog = new THREE.Fog(0x9cc3e6, 3000, 20000);
