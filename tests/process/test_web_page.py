@@ -72,6 +72,58 @@ def browser(tmp_path_factory):
         context.close()
 
 
+TILE_PNG = bytes.fromhex(  # a 1 x 1 grey PNG
+    "89504e470d0a1a0a0000000d4948445200000001000000010800000000"
+    "3a7e9b550000000a49444154789c63680000008200816f6d9f2b0000000049454e44ae426082"
+)
+
+
+TILES_ASKED = 81  # the page's 9 x 9 tiles about home (web/src/view2d.ts)
+
+
+def slippy_tile(lat_deg: float, lon_deg: float, z: int) -> tuple[int, int]:
+    """The tile x, y at zoom z holding a point (OSM's slippy-map scheme, written here anew)."""
+    n = 2**z
+    lat = math.radians(lat_deg)
+    x = (lon_deg + 180.0) / 360.0 * n
+    y = (1.0 - math.asinh(math.tan(lat)) / math.pi) / 2.0 * n
+    return int(x), int(y)
+
+
+def tile_requests(browser, url: str) -> list[tuple[int, int, int]]:
+    """The tiles a page with ?tiles=URL asks a local tile server for (z, x, y)."""
+    import http.server
+    import threading
+    import urllib.parse
+
+    asked: list[tuple[int, int, int]] = []
+
+    class Tiles(http.server.BaseHTTPRequestHandler):
+        def do_GET(self):
+            z, x, y = self.path.strip("/").removesuffix(".png").split("/")
+            asked.append((int(z), int(x), int(y)))
+            self.send_response(200)
+            self.send_header("Content-Type", "image/png")
+            self.end_headers()
+            self.wfile.write(TILE_PNG)
+
+        def log_message(self, *args):
+            pass
+
+    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), Tiles)
+    threading.Thread(target=server.serve_forever, daemon=True).start()
+    try:
+        template = f"http://127.0.0.1:{server.server_port}/{{z}}/{{x}}/{{y}}.png"
+        page = browser.new_page()
+        page.goto(url + "?tiles=" + urllib.parse.quote(template, safe=""))
+        wait_until(lambda: len(asked) >= TILES_ASKED, 20, "tiles asked for")
+        page.close()
+    finally:
+        server.shutdown()
+        server.server_close()
+    return list(asked)
+
+
 def truth_at(recording, t_s: float) -> dict[str, float]:
     """The recorded truth at ``t_s`` [s], interpolated (north/east of HOME, alt above it)."""
     truth = recording.truth
@@ -119,6 +171,7 @@ def live_flight(mission, browser, tmp_path_factory):
         frames_per_s = (int(page.get_attribute("#status", "data-frames")) - int(frames)) / (
             time.monotonic() - wall0
         )
+        tiles = tile_requests(browser, url)
         mode_before = readout(page, "mode")
         page.click('[data-mode="RTL"]')
         wait_until(lambda: readout(page, "mode") == "RTL", 10, "the mode RTL on the page")
@@ -132,6 +185,7 @@ def live_flight(mission, browser, tmp_path_factory):
     finally:
         status = run.stop()
     return {
+        "tiles": tiles,
         "frames_per_s": frames_per_s,
         "samples": samples,
         "mode_before": mode_before,
@@ -151,6 +205,14 @@ def test_the_readouts_follow_the_flight(live_flight):
     positions = {(round(s["north_m"]), round(s["east_m"])) for s in samples}
     assert len(positions) == len(samples)  # it moves
     assert all(250.0 < s["alt_m"] < 350.0 for s in samples)
+
+
+def test_a_tile_url_fetches_the_tiles_around_home(live_flight):
+    zooms = {z for z, _, _ in live_flight["tiles"]}
+    assert len(zooms) == 1 and 10 <= zooms.pop() <= 16  # the zoom of a few km across
+    z = live_flight["tiles"][0][0]
+    home_x, home_y = slippy_tile(HOME.lat_deg, HOME.lon_deg, z)
+    assert any((x, y) == (home_x, home_y) for _, x, y in live_flight["tiles"])
 
 
 def test_frames_come_at_the_pages_wall_rate_at_ten_times_real_time(live_flight):
