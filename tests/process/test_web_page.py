@@ -4,7 +4,8 @@ A ``sitl fly`` of a square mission near KAEG (air start, --speed 10, recorded) s
 the page on an ephemeral port: the readouts (``data-telemetry``) change as the flight
 goes and agree with the simulator's truth as the tlog recorded it at the frame's own
 time; with --web-controls a click on RTL changes the vehicle's mode (the recording says
-why: "web page"); without it the page has no controls and a command is refused. Then
+why: "web page"); frames come at 10-30 Hz of wall time at 10 x real time; with
+``?tiles=URL`` the page asks a local tile server for the tiles about home. Then
 ``sitl replay FILE.tlog --web`` plays the recording: a seek moves the time and the
 position to the recorded ones. Screenshots of the 2D and 3D views go to out/web/
 (tests/support/web_page.py). No JavaScript error in the console, ever.
