@@ -91,6 +91,8 @@ def run(args: argparse.Namespace) -> int:
 
         web = web_options(args)
         assert web is not None
+        if not math.isfinite(args.speed):  # (before reading the file)
+            raise ValueError("--speed with --web must be a number (the page's clock), not max")
         from bridge.web.playback import serve_playback
 
         return serve_playback(load_recording(args.tlog), web.host, web.port, args.speed)

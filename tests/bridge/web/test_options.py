@@ -45,3 +45,19 @@ def test_flightgear_needs_a_port():
     assert flightgear_address(args(flightgear="5503")) == ("127.0.0.1", 5503)
     with pytest.raises(ValueError, match="not 0"):
         flightgear_address(args(flightgear="0"))
+
+
+def test_the_command_line_refuses_what_cannot_be_served(tmp_path, capsys):
+    from bridge.cli.main import main
+
+    assert main(["fly", "--autopilot", "px4", "--web", "0", "--web-controls"]) == 2
+    assert "built-in autopilot only" in capsys.readouterr().err
+    key = tmp_path / "key"
+    key.write_text("a passphrase")
+    args = ["fly", "--no-mavlink", "--web", "0", "--web-controls", "--signing-key", str(key)]
+    assert main([*args, "--duration", "1"]) == 2
+    assert "does not authenticate" in capsys.readouterr().err
+    assert main(["replay", str(tmp_path / "none.tlog"), "--web", "0", "--speed", "max"]) == 2
+    assert "not max" in capsys.readouterr().err
+    assert main(["fly", "--no-mavlink", "--web", "host:port", "--duration", "1"]) == 2
+    assert "--web expects [HOST:]PORT" in capsys.readouterr().err
