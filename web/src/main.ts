@@ -160,6 +160,7 @@ for (const b of document.querySelectorAll<HTMLButtonElement>("[data-camera]")) {
 // little CPU (its frames come at 20 Hz; a software-rendered WebGL at 60 Hz would not).
 let dirty = true;
 const changed = (): void => { dirty = true; };
+map.dirty = changed;
 window.addEventListener("resize", changed);
 for (const el of [document.getElementById("map")!, document.getElementById("view3d")!]) {
   for (const kind of ["wheel", "pointermove", "dblclick", "click"]) el.addEventListener(kind, changed);

@@ -8,10 +8,11 @@ import {
 } from "./logic";
 
 const tiles = new Map<string, HTMLImageElement>();
+const MAX_TILES = 400; // images kept (a few zoom levels of the 9 x 9 about home)
 
 export class MapView {
   view: View | null = null;
-  follow = false;
+  dirty: (() => void) | null = null; // called when a tile arrives: draw again
   constructor(public canvas: HTMLCanvasElement, public tileUrl: string | null) {
     canvas.addEventListener("wheel", (e) => {
       e.preventDefault();
@@ -62,7 +63,13 @@ export class MapView {
       const tx = Math.floor(cx) + dx, ty = Math.floor(cy) + dy;
       const url = this.tileUrl!.replace("{z}", String(z)).replace("{x}", String(tx)).replace("{y}", String(ty));
       let img = tiles.get(url);
-      if (img === undefined) { img = new Image(); img.src = url; tiles.set(url, img); }
+      if (img === undefined) {
+        if (tiles.size >= MAX_TILES) tiles.clear();
+        img = new Image();
+        img.onload = () => { this.dirty?.(); };
+        img.src = url;
+        tiles.set(url, img);
+      }
       if (!img.complete || img.naturalWidth === 0) continue;
       const [lat0, lon0] = tileLatLon(tx, ty, z), [lat1, lon1] = tileLatLon(tx + 1, ty + 1, z);
       const [n0, e0] = latLonToNE(scene.home, lat0, lon0), [n1, e1] = latLonToNE(scene.home, lat1, lon1);
