@@ -182,6 +182,10 @@ def live_flight(mission, browser, tmp_path_factory):
         page.locator("#map-panel").screenshot(path=ARTEFACTS / "live-2d.png")
         page.locator("#view3d-panel").screenshot(path=ARTEFACTS / "live-3d.png")
         page.screenshot(path=ARTEFACTS / "live-page.png")
+        page.click('[data-camera="orbit"]')
+        wait_until(lambda: "active" in (page.get_attribute('[data-camera="orbit"]', "class") or ""),
+                   5, "the orbit camera")  # fmt: skip
+        page.locator("#view3d-panel").screenshot(path=ARTEFACTS / "live-3d-orbit.png")
         page.close()
     finally:
         status = run.stop()
@@ -245,6 +249,7 @@ def test_no_javascript_error_on_the_live_page(live_flight):
     assert live_flight["status"] in (0, 130), live_flight["output"]
     assert (ARTEFACTS / "live-2d.png").stat().st_size > 5_000
     assert (ARTEFACTS / "live-3d.png").stat().st_size > 5_000
+    assert (ARTEFACTS / "live-3d-orbit.png").stat().st_size > 5_000
 
 
 def seek(page, t_s: float) -> None:

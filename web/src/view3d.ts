@@ -59,7 +59,7 @@ export class View3D {
     this.controls.enabled = mode === "orbit";
     if (mode === "orbit") {
       const a = this.aircraft.position;
-      this.camera.position.set(a.x + 8 * this.span, a.y + 4 * this.span, a.z + 8 * this.span);
+      this.camera.position.set(a.x + 2.5 * this.span, a.y + 1.2 * this.span, a.z + 2.5 * this.span);
       this.controls.target.copy(a);
     }
   }
@@ -154,7 +154,8 @@ export class View3D {
       back.applyEuler(new THREE.Euler(0, a.rotation.y, 0));
       this.camera.position.copy(a.position).add(back);
       this.camera.lookAt(a.position);
-    } else {
+    } else { // the camera keeps its offset from the aircraft; the user turns it about it
+      this.camera.position.add(a.position.clone().sub(this.controls.target));
       this.controls.target.copy(a.position);
       this.controls.update();
     }
