@@ -15,7 +15,9 @@ Both measured in this process, round by round alternately with and without the p
   live), against none. The simulator, its server thread and the peer share one CPU
   (``--unpinned``: not); chromium runs wherever the OS places it.
 
-The server's thread and the frames' JSON are in this process's CPU time; chromium's
+The control: the main job beside a process that spins 30% of the time and no page
+(what any such neighbour costs on this machine). The server's thread and the frames'
+JSON are in this process's CPU time; chromium's
 rendering runs in its own processes, on the same machine (measured here: some 30% of
 a core at 20 frames/s with SwiftShader's software WebGL, half of it the 3D view). Target: each ratio
 within 5% (``TARGET_RATIO``, issue 16). The flights must be the same (a page never
@@ -53,6 +55,16 @@ from sitl.profile.aircraft import load_aircraft  # noqa: E402
 MISSION = ROOT / "missions" / "book-scenario.plan"
 # A page elsewhere (another machine's browser costs this one only the WebSocket): a
 # client process that reads every message until the server closes.
+# The control: a process that spins 30% of the time (chromium's share rendering the
+# page here), to tell what any such neighbour costs from what the page's code does.
+SPINNER = """
+import time
+while True:
+    t = time.monotonic()
+    while time.monotonic() - t < 0.015:
+        pass
+    time.sleep(0.035)
+"""
 SOCKET_CLIENT = """
 import asyncio, sys, aiohttp
 async def main():
@@ -156,19 +168,26 @@ def main() -> None:
             [sys.executable, "-c", SOCKET_CLIENT, server.url], stdout=subprocess.PIPE, text=True
         )
         assert client.stdout is not None and client.stdout.readline().strip() == "connected"
-        speed: dict[str, list[float]] = {"without": [], "socket": [], "with": []}
-        cpu: dict[str, list[float]] = {"without": [], "socket": [], "with": []}
+        speed: dict[str, list[float]] = {"without": [], "socket": [], "with": [], "spinner": []}
+        cpu: dict[str, list[float]] = {"without": [], "socket": [], "with": [], "spinner": []}
         step: dict[str, list[tuple[float, float]]] = {"without": [], "with": []}
         reference = None
         for k in range(args.rounds):
-            for name, on in (("without", None), ("socket", server), ("with", server)):
-                if name == "socket":  # (the browser away: the socket client alone)
+            cases = (("without", None), ("socket", server), ("with", server), ("spinner", None))
+            for name, on in cases:
+                spinner = None
+                if name in ("socket", "spinner"):  # (the browser away)
                     page.goto("about:blank")
+                if name == "spinner":
+                    spinner = subprocess.Popen([sys.executable, "-c", SPINNER])
                 if name == "with":
                     page.goto(server.url)
                     page.wait_for_selector('#status[data-status="live"]', timeout=30_000)
                 sent = server.sent
                 summary = main_job(on)
+                if spinner is not None:
+                    spinner.kill()
+                    spinner.wait()
                 if on is not None:
                     assert server.sent > sent, "the page got no frames"
                 flown = {key: v for key, v in summary.items() if key not in TIMING}
@@ -200,6 +219,10 @@ def main() -> None:
     print(f"main job with a WebSocket client (another process) reading every frame / without:"
           f" {socket_ratio:.3f} of the speed-up ({socket_cpu:.3f} of the CPU speed-up);"
           f" target >= {TARGET_RATIO}")  # fmt: skip
+    spin_ratio = statistics.median(speed["spinner"]) / statistics.median(speed["without"])
+    spin_cpu = statistics.median(cpu["spinner"]) / statistics.median(cpu["without"])
+    print(f"main job beside a process spinning 30% of the time (no page) / alone:"
+          f" {spin_ratio:.3f} of the speed-up ({spin_cpu:.3f} of the CPU speed-up)")  # fmt: skip
     print(f"main job with the page / without: {main_ratio:.3f} of the speed-up"
           f" ({main_cpu:.3f} of the CPU speed-up); target >= {TARGET_RATIO}")  # fmt: skip
     print(f"PX4 lockstep ({peer_kind} peer) with the page / without: {lock_ratio:.3f} of the"
