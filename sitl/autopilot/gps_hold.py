@@ -22,6 +22,7 @@ from sitl.autopilot.control.attitude import MIN_CONTROL_AIRSPEED_MPS
 from sitl.autopilot.control.takeoff import wrap_pi
 from sitl.autopilot.estimator import Estimate
 from sitl.constants import STANDARD_GRAVITY_MPS2
+from sitl.frames import euler_rates
 from sitl.limits import clip_python as clip
 
 # The heading error is turned out over this time [s], at a turn rate within a
@@ -58,15 +59,13 @@ class GpsLossHold:
         g = STANDARD_GRAVITY_MPS2
         roll = estimate.roll_rad if self.roll_rad is None else self.roll_rad
         pitch = estimate.pitch_rad
-        roll_rate = p_radps + (q_radps * math.sin(roll) + r_radps * math.cos(roll)) * math.tan(
-            pitch
-        )
+        roll_rate = euler_rates(roll, pitch, p_radps, q_radps, r_radps)[0]
         turn_bank = math.atan(speed * r_radps / g)
         roll += roll_rate * dt_s + min(dt_s / GPS_HOLD_ROLL_TIME_S, 1.0) * (turn_bank - roll)
         self.roll_rad = roll
         # a directional gyro: the heading at the loss, then the Euler yaw rate integrated
         yaw = estimate.heading_rad if self.heading_rad is None else self.heading_rad
-        yaw_rate = (q_radps * math.sin(roll) + r_radps * math.cos(roll)) / math.cos(pitch)
+        yaw_rate = euler_rates(roll, pitch, p_radps, q_radps, r_radps)[2]
         self.heading_rad = yaw = wrap_pi(yaw + yaw_rate * dt_s)
         error = wrap_pi(heading_rad - yaw)
         rate_cmd = clip(
