@@ -50,6 +50,9 @@ EXIT_STATUS_HELP = (
 )
 # Options only PX4's runner takes, with their defaults.
 PX4_ONLY = {"instance": 0, "port": None, "device": None, "lockstep_timeout": 0.010}
+# ArduPilot's JSON link: UDP, ArduPilot blocks on each answer (no lockstep timeout, no serial).
+ARDUPILOT_REFUSES = ("device", "lockstep_timeout")
+ARDUPILOT_DEFAULTS = {"instance": 0}
 
 
 def _wind(text: str) -> SteadyWind:
@@ -97,7 +100,7 @@ def register(commands: Any) -> None:
         help="fly a mission, or serve ground stations, with the built-in autopilot or PX4",
         epilog=EXIT_STATUS_HELP,
     )
-    fly.add_argument("--autopilot", choices=("builtin", "px4"), default="builtin")
+    fly.add_argument("--autopilot", choices=("builtin", "px4", "ardupilot"), default="builtin")
     fly.add_argument("--mission", metavar="FILE", help="QGC .plan or WPL 110 file to fly")
     fly.add_argument("--aircraft", default="c172", help="profile name (sitl aircraft list)")
     fly.add_argument("--speed", help="1 (real time, builtin default), N (N x) or max")
@@ -176,9 +179,13 @@ def register(commands: Any) -> None:
             raise
     else:
         add_mqtt_arguments(fly)
-    px4 = fly.add_argument_group("PX4 only")
-    px4.add_argument("--instance", type=int, help="PX4 instance N: TCP port 4560+N")
-    px4.add_argument("--port", type=int, help="TCP port (overrides --instance; 0: any free one)")
+    px4 = fly.add_argument_group("PX4 and ArduPilot")
+    px4.add_argument(
+        "--instance", type=int, help="autopilot instance N: PX4 TCP 4560+N, ArduPilot UDP 9002+10N"
+    )
+    px4.add_argument(
+        "--port", type=int, help="TCP (PX4) or UDP (ArduPilot) port (overrides --instance; 0: any)"
+    )
     px4.add_argument(
         "--device", metavar="/dev/ttyX[:BAUD]", help="HITL over a serial port instead of TCP"
     )
@@ -191,8 +198,25 @@ def _given(args: argparse.Namespace, name: str) -> bool:
     return value not in (None, False, [], ())
 
 
+def _run_ardupilot(args: argparse.Namespace) -> int:
+    """``--autopilot ardupilot``: ArduPilot's JSON link (bridge.ardupilot.run)."""
+    wrong = [n for n in BUILTIN_ONLY if _given(args, n)]
+    wrong += [n for n in ARDUPILOT_REFUSES if _given(args, n)]
+    if wrong:
+        names = ", ".join("--" + n.replace("_", "-") for n in wrong)
+        raise ValueError(f"{names}: not with --autopilot ardupilot")
+    for name, default in ARDUPILOT_DEFAULTS.items():
+        if getattr(args, name) is None:
+            setattr(args, name, default)
+    from bridge.ardupilot.run import fly_from_args  # lazily
+
+    return fly_from_args(args)
+
+
 def run(args: argparse.Namespace) -> int:
     """Run ``sitl fly`` from its parsed arguments; ValueError names a bad one."""
+    if args.autopilot == "ardupilot":
+        return _run_ardupilot(args)
     if args.autopilot == "px4":
         wrong = [n for n in BUILTIN_ONLY if _given(args, n)]
         if wrong:

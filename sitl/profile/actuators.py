@@ -43,6 +43,7 @@ class ActuatorFunction(StrEnum):
 
     AILERON_LEFT = "aileron_left"
     AILERON_RIGHT = "aileron_right"
+    AILERON = "aileron"  # one output for both ailerons (ArduPilot's SERVOn_FUNCTION 4)
     ELEVATOR = "elevator"
     RUDDER = "rudder"
     THROTTLE = "throttle"
@@ -77,6 +78,10 @@ def _px4_1030() -> tuple[Channel, ...]:
         Channel(7, f.ELEVATOR),
         Channel(8, f.FLAP_RIGHT, reversed=True),
     )
+
+
+# the outputs whose mean is the book's one aileron (a map has AILERON or the pair)
+AILERONS = (ActuatorFunction.AILERON, ActuatorFunction.AILERON_LEFT, ActuatorFunction.AILERON_RIGHT)
 
 
 class NonFiniteControlsError(ValueError):
@@ -126,6 +131,9 @@ class ActuatorMap:
         used = [c.function for c in self.channels if c.function != ActuatorFunction.UNUSED]
         if len(set(used)) != len(used):
             raise AircraftProfileError(f"{where}.channels: a function is mapped twice")
+        f = ActuatorFunction
+        if f.AILERON in used and (f.AILERON_LEFT in used or f.AILERON_RIGHT in used):
+            raise AircraftProfileError(f"{where}.channels: aileron with aileron_left/right")
 
     def pack_into(self, a: np.ndarray) -> None:
         """Nothing to pack: the map acts before the physics."""
@@ -180,7 +188,7 @@ def controls_from_channels(
             )
         values[channel.function] = raw * channel.gain
     f = ActuatorFunction
-    ailerons = [values[k] for k in (f.AILERON_LEFT, f.AILERON_RIGHT) if k in values]
+    ailerons = [values[k] for k in AILERONS if k in values]
     aileron = sum(ailerons) / len(ailerons) if ailerons else 0.0
     return Controls(
         aileron=clip(aileron, -1.0, 1.0),
@@ -220,7 +228,7 @@ class ChannelMixer:
         def slot(function: ActuatorFunction) -> tuple[int, float]:
             return position.get(function, _NONE), gain.get(function, 0.0)
 
-        self._ailerons = tuple(slot(k) for k in (f.AILERON_LEFT, f.AILERON_RIGHT) if k in position)
+        self._ailerons = tuple(slot(k) for k in AILERONS if k in position)
         (self._elevator, self._elevator_gain) = slot(f.ELEVATOR)
         (self._rudder, self._rudder_gain) = slot(f.RUDDER)
         (self._throttle, self._throttle_gain) = slot(f.THROTTLE)
@@ -268,6 +276,7 @@ def channels_from_controls(actuator_map: ActuatorMap, controls: Controls) -> lis
     """
     f = ActuatorFunction
     wanted = {
+        f.AILERON: controls.aileron,
         f.AILERON_LEFT: controls.aileron,
         f.AILERON_RIGHT: controls.aileron,
         f.ELEVATOR: controls.elevator,

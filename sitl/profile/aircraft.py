@@ -25,6 +25,7 @@ from sitl.profile.actuators import ActuatorMap
 from sitl.profile.gear import LandingGear
 from sitl.profile.schema import AircraftProfileError, ScalarSection
 from sitl.profile.schema import number as _number
+from sitl.profile.servos import ServoMap
 
 __all__ = ["AircraftProfile", "AircraftProfileError", "ModelOptions", "list_aircraft",
            "load_aircraft", "parse_profile"]  # fmt: skip
@@ -137,7 +138,7 @@ class ModelOptions:
 
 
 # (each with ``optional`` and ``from_table``)
-_SECTIONS: dict[str, type[ScalarSection | Propulsion | ActuatorMap]] = {
+_SECTIONS: dict[str, type[ScalarSection | Propulsion | ActuatorMap | ServoMap]] = {
     "geometry": Geometry,
     "mass": MassProperties,
     "aerodynamics": Aerodynamics,
@@ -147,6 +148,7 @@ _SECTIONS: dict[str, type[ScalarSection | Propulsion | ActuatorMap]] = {
     "propulsion": Propulsion,
     "gear": LandingGear,
     "actuators": ActuatorMap,
+    "servos": ServoMap,
 }
 
 
@@ -168,6 +170,7 @@ class AircraftProfile:
     propulsion: Propulsion
     gear: LandingGear
     actuators: ActuatorMap = field(default_factory=ActuatorMap)
+    servos: ServoMap = field(default_factory=ServoMap)  # ArduPilot's outputs
     sources: dict[str, str] = field(default_factory=dict, compare=False)
     references: dict[str, str] = field(default_factory=dict, compare=False)
 

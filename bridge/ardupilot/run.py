@@ -1,0 +1,276 @@
+"""``sitl fly --autopilot ardupilot``: the world flown by ArduPilot over its JSON SITL link.
+
+ArduPilot drives the clock (docs/PROTOCOL.md section 6): every servo packet with a
+new frame_count is one physics step of ours (SITL_DT_S, 4 ms) holding the controls
+its pulses give (the profile's ``[servos]`` map), answered with the state after
+the step; ArduPilot blocks until that answer, so the lockstep needs no timeout of
+ours. A frame_count seen again (ArduPilot re-sends when an answer was lost) is
+answered with the last reply, without a step; one that went down, or a new
+autopilot taking over from a silent one (bridge.ardupilot.link), means ArduPilot
+restarted: the vehicle is reset to its start. A frame_count that jumps is counted
+(``missed``) and stepped once.
+
+One physics step per frame, whatever ArduPilot's frame_rate says: ArduPilot times
+its sensors by our ``timestamp`` and adapts its frame time to it (SIM_JSON.cpp
+recv_fdm: adjust_frame_time(1 / deltat)), so its 50 Hz loop sees 250 Hz of IMU
+samples, the rate PX4 gets from us too.
+
+Pacing: ``speed`` times real time, or none (``math.inf``, the default here:
+ArduPilot paces itself with its ``--speedup``). The run ends at ``duration_s`` of
+simulated time, at a crash, or at SIGINT / SIGTERM (bridge.run.stop); however it
+ends the socket is closed, the recording flushed and closed and the stats printed.
+Exit status 0, 1 crash, 130 a second Ctrl-C.
+"""
+
+import argparse
+import math
+import sys
+from dataclasses import dataclass, replace
+from typing import IO, TYPE_CHECKING
+
+from bridge.ardupilot.codec import Origin, encode_reply
+from bridge.ardupilot.link import BASE_PORT, INSTANCE_PORT_STEP, TAKEOVER_S, ArduPilotLink
+from bridge.px4.run import (
+    EXIT_DEPARTED,
+    HOME_ELEVATION_M,
+    HOME_HEADING_DEG,
+    HOME_LAT_DEG,
+    HOME_LON_DEG,
+    STOP_CHECK_S,
+    FlyRequest,
+    build_world,
+    speed_factor,
+)
+from bridge.run.pacer import Pacer
+from bridge.run.stop import EXIT_INTERRUPTED, StopFlag, stop_on_signals
+from sitl.model.state import Controls
+from sitl.profile.aircraft import AircraftProfile, load_aircraft
+from sitl.profile.servos import ServoMixer
+from sitl.sim.simulation import CrashError, NonFiniteStateError
+from sitl.sim.world import World
+
+if TYPE_CHECKING:
+    from bridge.recording.recorder import TlogRecorder
+
+# a pulse outside this range [us] is no servo's: the packet's controls are refused
+PWM_VALID_MAX_US = 3000
+
+
+@dataclass(frozen=True)
+class ArduPilotRequest:
+    """Everything ``sitl fly --autopilot ardupilot`` needs, validated."""
+
+    aircraft: AircraftProfile
+    host: str = "127.0.0.1"
+    port: int = BASE_PORT
+    air_start: bool = False
+    speed: float = math.inf  # ArduPilot paces itself (--speedup)
+    duration_s: float | None = None  # None: until a signal
+    seed: int = 0
+    lat_deg: float = HOME_LAT_DEG
+    lon_deg: float = HOME_LON_DEG
+    heading_deg: float = HOME_HEADING_DEG
+    field_elevation_m: float = HOME_ELEVATION_M
+    record: str | None = None  # tlog path (bridge.recording.recorder)
+    takeover_s: float = TAKEOVER_S  # a silent autopilot is gone after this [s]
+
+    def world(self) -> tuple[World, Controls]:
+        """The world at home (bridge.px4.run.build_world: the one start of both links)."""
+        return build_world(
+            FlyRequest(
+                aircraft=self.aircraft,
+                air_start=self.air_start,
+                seed=self.seed,
+                lat_deg=self.lat_deg,
+                lon_deg=self.lon_deg,
+                heading_deg=self.heading_deg,
+                field_elevation_m=self.field_elevation_m,
+            )
+        )
+
+    def origin(self) -> Origin:
+        """ArduPilot's origin: the home (``-O lat,lon,alt,yaw`` must say the same)."""
+        return Origin(self.lat_deg, self.lon_deg, self.field_elevation_m)
+
+    def home_argument(self) -> str:
+        """ArduPilot's ``-O`` (``--home``) value for this home: lat,lon,alt,yaw."""
+        return f"{self.lat_deg!r},{self.lon_deg!r},{self.field_elevation_m!r},{self.heading_deg!r}"
+
+
+def _say(out: IO[str], text: str) -> None:
+    print(text, file=out, flush=True)
+
+
+def fly(
+    request: ArduPilotRequest,
+    out: IO[str] | None = None,
+    stop: StopFlag | None = None,
+    hooks: "OnBound | None" = None,
+) -> int:
+    """Serve ArduPilot (module docstring); the exit status.
+
+    SIGINT and SIGTERM stop it from the start to the printed stats (bridge.run.stop).
+    ``hooks`` (the launcher's): told when the socket is bound (ArduPilot is
+    started then) and after each step (and may end the run).
+    """
+    out = out or sys.stdout
+    stop = stop if stop is not None else StopFlag()
+    try:
+        with stop_on_signals(stop):
+            return _serve(request, out, stop, hooks)
+    except KeyboardInterrupt:
+        _say(sys.stderr, "sitl: interrupted again: stopped at once")
+        return EXIT_INTERRUPTED
+
+
+class OnBound:
+    """What the runner calls after each step and once bound (the launcher's hooks)."""
+
+    def bound(self, link: ArduPilotLink) -> None:
+        """The socket is bound."""
+
+    def after_step(self, world: World) -> bool:
+        """After each physics step; False ends the run."""
+        return True
+
+
+def _serve(request: ArduPilotRequest, out: IO[str], stop: StopFlag, hooks: OnBound | None) -> int:
+    world, controls = request.world()
+    link = ArduPilotLink(request.host, request.port, request.takeover_s)
+    _say(out, f"sitl: waiting for ArduPilot's servo packets on UDP {link.host}:{link.port}")
+    recorder = None
+    if request.record is not None:
+        from bridge.recording.recorder import TlogRecorder
+
+        try:
+            recorder = TlogRecorder(request.record, world.config, extra={"autopilot": "ardupilot"})
+        except OSError as error:
+            link.close()
+            raise ValueError(f"--record {request.record}: {error.strerror or error}") from None
+        _say(out, f"sitl: recording to {request.record}")
+    try:
+        if hooks is not None:
+            hooks.bound(link)
+        return _loop(request, world, link, controls, out, recorder, stop, hooks)
+    finally:
+        link.close()
+        if recorder is not None:
+            recorder.close()
+        _say(out, f"sitl: stats {link.stats.line()}")
+
+
+def _loop(
+    request: ArduPilotRequest,
+    world: World,
+    link: ArduPilotLink,
+    controls: Controls,
+    out: IO[str],
+    recorder: "TlogRecorder | None",
+    stop: StopFlag,
+    hooks: OnBound | None = None,
+) -> int:
+    """Answer servo packets until the end (module docstring); the exit status."""
+    if recorder is not None:
+        controls = controls.float32()
+    mixer = ServoMixer(request.aircraft.servos)
+    needed = mixer.needed
+    origin = request.origin()
+    stats = link.stats
+    simulation = world.simulation
+    dt_s = world.config.simulation.dt_s
+    end_s = math.inf if request.duration_s is None else request.duration_s - 0.5 * dt_s
+    pacer = Pacer(request.speed)
+    paced = pacer.paced
+    last_count = -1
+    reply = b""
+    steps = 0
+    try:
+        while simulation.time_s < end_s and stop.signal is None:
+            got = link.receive(STOP_CHECK_S)
+            if got is None:
+                continue
+            packet, new = got
+            count = packet.frame_count
+            if count == last_count and not new:
+                stats.repeated += 1
+                link.reply(reply)
+                continue
+            if (new and last_count >= 0) or count < last_count:
+                stats.restarts += 1
+                _say(out, f"sitl: ArduPilot restarted (frame {last_count} -> {count}): reset")
+                world, controls = request.world()
+                simulation = world.simulation
+                if recorder is not None:
+                    controls = controls.float32()
+            elif last_count >= 0 and count > last_count + 1:
+                stats.missed += count - last_count - 1
+            if steps == 0 or count < last_count or new:
+                pacer.start(simulation.time_s)
+            last_count = count
+            pwm = packet.pwm_us
+            if len(pwm) >= needed and max(pwm) <= PWM_VALID_MAX_US:
+                controls = mixer(pwm)
+                if recorder is not None:
+                    controls = controls.float32()
+            else:
+                stats.rejected_pwm += 1
+                if stats.rejected_pwm == 1:
+                    _say(out, f"sitl: frame {count}: pulses out of range; previous controls held")
+            world.step(controls)
+            steps += 1
+            if recorder is not None:
+                recorder.record_world(world, controls)
+            if paced:
+                pacer.wait(simulation.time_s)
+            reply = encode_reply(simulation.truth(), origin)
+            link.reply(reply)
+            if hooks is not None and not hooks.after_step(world):
+                break
+    except (CrashError, NonFiniteStateError) as error:
+        _say(out, f"sitl: error: {error}")
+        _report(world, controls, steps, out)
+        return EXIT_DEPARTED
+    if stop:
+        _say(out, f"sitl: {stop.name} at t = {world.time_s:.3f} s; run ended")
+    elif simulation.time_s >= end_s:
+        _say(out, f"sitl: duration reached at t = {world.time_s:.3f} s")
+    _report(world, controls, steps, out)
+    return 0
+
+
+def _report(world: World, controls: Controls, steps: int, out: IO[str]) -> None:
+    c = replace(controls)
+    _say(
+        out,
+        f"sitl: steps={steps} t_s={world.time_s:.3f} last controls aileron={c.aileron:.4f} "
+        f"elevator={c.elevator:.4f} rudder={c.rudder:.4f} throttle={c.throttle:.4f}",
+    )
+
+
+def request_from_args(args: argparse.Namespace) -> ArduPilotRequest:
+    """The request of parsed ``sitl fly --autopilot ardupilot`` arguments (ValueError: bad one)."""
+    if args.instance < 0:
+        raise ValueError(f"--instance must be >= 0, got {args.instance}")
+    if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
+        raise ValueError(f"--duration must be > 0 s, got {args.duration}")
+    return ArduPilotRequest(
+        aircraft=load_aircraft(args.aircraft),
+        host=args.bind,
+        port=args.port if args.port is not None else BASE_PORT + INSTANCE_PORT_STEP * args.instance,
+        air_start=args.air_start,
+        speed=speed_factor(args.speed or "max"),
+        duration_s=args.duration,
+        seed=args.seed,
+        lat_deg=HOME_LAT_DEG if args.lat is None else args.lat,
+        lon_deg=HOME_LON_DEG if args.lon is None else args.lon,
+        heading_deg=HOME_HEADING_DEG if args.heading is None else args.heading,
+        field_elevation_m=HOME_ELEVATION_M
+        if args.field_elevation is None
+        else args.field_elevation,
+        record=getattr(args, "record", None),
+    )
+
+
+def fly_from_args(args: argparse.Namespace) -> int:
+    """Run ``sitl fly --autopilot ardupilot`` from parsed arguments."""
+    return fly(request_from_args(args))
