@@ -22,16 +22,19 @@ vector). Its fields, from the ``Truth`` after the step:
   longitude it computes back are ours;
 - ``velocity`` [m/s, NED]; ``quaternion`` body -> NED (w, x, y, z), which it
   prefers to ``attitude``;
-- ``airspeed``: the equivalent airspeed [m/s] (ArduPilot's SITL airspeed is EAS,
-  SIM_Aircraft.cpp update_eas_airspeed: TAS / eas2tas); without it ArduPilot takes
-  the ground speed, blind to our wind.
+- ``airspeed``: the TRUE airspeed [m/s]. SIM_JSON.cpp stores it as the pitot's
+  airspeed, which SITL's airspeed sensor takes as true airspeed and divides by
+  its EAS2TAS at the altitude (AP_HAL_SITL/sitl_airspeed.cpp _update_airspeed):
+  the sensor then reads the EAS a real pitot would. (Sending EAS, as the name
+  ``airspeed`` in SIM_Aircraft suggests, was measured with real ArduPlane at
+  KAEG: its airspeed read 1.1 x too low, EAS2TAS twice.) Without the field
+  ArduPilot takes the ground speed, blind to our wind.
 """
 
 import math
 import struct
 from typing import NamedTuple
 
-from sitl.constants import ISA_SEA_LEVEL_DENSITY_KGPM3
 from sitl.model.truth import Truth
 
 MAGIC_16 = 18458  # servo_packet_16.magic
@@ -120,7 +123,6 @@ def encode_reply(truth: Truth, origin: Origin) -> bytes:
     accel = truth.specific_force_body_mps2
     velocity = truth.velocity_ned_mps
     q = truth.quaternion
-    eas = truth.true_airspeed_mps * math.sqrt(truth.air_density_kgpm3 / ISA_SEA_LEVEL_DENSITY_KGPM3)
     text = _REPLY % (
         float(truth.time_s),
         float(gyro[0]), float(gyro[1]), float(gyro[2]),
@@ -128,6 +130,6 @@ def encode_reply(truth: Truth, origin: Origin) -> bytes:
         north, east, down,
         float(velocity[0]), float(velocity[1]), float(velocity[2]),
         float(q[0]), float(q[1]), float(q[2]), float(q[3]),
-        eas,
+        float(truth.true_airspeed_mps),
     )  # fmt: skip
     return text.encode("ascii")

@@ -15,7 +15,6 @@ from bridge.ardupilot.codec import (
     encode_servo_packet,
 )
 from bridge.px4.run import FlyRequest, build_world
-from sitl.constants import ISA_SEA_LEVEL_DENSITY_KGPM3
 from sitl.profile.aircraft import load_aircraft
 
 
@@ -87,9 +86,8 @@ def test_reply_is_compact_json_between_newlines_with_our_truth() -> None:
         list(origin.ned(truth.lat_deg, truth.lon_deg, truth.alt_msl_m))
     )
     assert parsed["position"][2] == pytest.approx(-300.0, abs=1.0)  # air start 300 m up
-    eas = truth.true_airspeed_mps * math.sqrt(truth.air_density_kgpm3 / ISA_SEA_LEVEL_DENSITY_KGPM3)
-    assert parsed["airspeed"] == pytest.approx(eas)
-    assert parsed["airspeed"] < 0.95 * truth.true_airspeed_mps  # 2 km up: EAS < TAS
+    # true airspeed: ArduPilot's SITL sensor divides it by EAS2TAS (codec docstring)
+    assert parsed["airspeed"] == truth.true_airspeed_mps
 
 
 def test_arduplots_parser_reads_every_field_of_the_reply() -> None:
