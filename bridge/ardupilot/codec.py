@@ -107,29 +107,30 @@ class Origin:
         return north, east, self.alt_msl_m - alt_msl_m
 
 
-# '%r' of a float is its shortest exact text: finite here (the simulation refuses
-# a non-finite state), never a space, never 'nan'
+# The numbers' text: the timestamp exact ('%r', the shortest text that reads back
+# the same double: ArduPilot steps its clock by the differences), the position (a
+# double there) to 12 digits (0.1 um at 10 km), the rest to 9 digits, which read
+# back as the same float32 (ArduPilot's Vector3f, Quaternion and float fields).
+# Finite here (the simulation refuses a non-finite state): never 'nan', no spaces.
 _REPLY = (
-    '\n{"timestamp":%r,"imu":{"gyro":[%r,%r,%r],"accel_body":[%r,%r,%r]},'
-    '"position":[%r,%r,%r],"velocity":[%r,%r,%r],"quaternion":[%r,%r,%r,%r],'
-    '"airspeed":%r}\n'
+    '\n{"timestamp":%r,"imu":{"gyro":[%.9g,%.9g,%.9g],"accel_body":[%.9g,%.9g,%.9g]},'
+    '"position":[%.12g,%.12g,%.12g],"velocity":[%.9g,%.9g,%.9g],'
+    '"quaternion":[%.9g,%.9g,%.9g,%.9g],"airspeed":%.9g}\n'
 )
 
 
 def encode_reply(truth: Truth, origin: Origin) -> bytes:
     """The JSON reply (module docstring) of ``truth`` around ``origin``."""
     north, east, down = origin.ned(truth.lat_deg, truth.lon_deg, truth.alt_msl_m)
-    gyro = truth.angular_rate_body_radps
-    accel = truth.specific_force_body_mps2
-    velocity = truth.velocity_ned_mps
-    q = truth.quaternion
     text = _REPLY % (
-        float(truth.time_s),
-        float(gyro[0]), float(gyro[1]), float(gyro[2]),
-        float(accel[0]), float(accel[1]), float(accel[2]),
-        north, east, down,
-        float(velocity[0]), float(velocity[1]), float(velocity[2]),
-        float(q[0]), float(q[1]), float(q[2]), float(q[3]),
-        float(truth.true_airspeed_mps),
-    )  # fmt: skip
+        truth.time_s,
+        *truth.angular_rate_body_radps,
+        *truth.specific_force_body_mps2,
+        north,
+        east,
+        down,
+        *truth.velocity_ned_mps,
+        *truth.quaternion,
+        truth.true_airspeed_mps,
+    )
     return text.encode("ascii")

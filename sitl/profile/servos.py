@@ -26,7 +26,6 @@ neutral, throttle closed. The values then go through the same channel map as PX4
 outputs (sitl.profile.actuators.ChannelMixer: the one clip and aileron mean).
 """
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, Self
@@ -191,8 +190,9 @@ class ServoMixer:
         return tuple(channels)
 
     def __call__(self, pwm_us: Sequence[int], brake: float = 0.0) -> Controls:
-        """The Controls of the pulses [us] (ArduPilot's pwm[], servo 1 first)."""
-        values = self.values(pwm_us)
-        if not all(math.isfinite(v) for v in values):  # (a float pulse from a test)
-            raise ValueError("non-finite servo output")
-        return self._mixer(values, brake)
+        """The Controls of the pulses [us] (ArduPilot's pwm[], servo 1 first).
+
+        Pulses are integers on the wire; a non-finite one (a float from elsewhere)
+        raises NonFiniteControlsError (sitl.profile.actuators), as a PX4 output would.
+        """
+        return self._mixer(self.values(pwm_us), brake)

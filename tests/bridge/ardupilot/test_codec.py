@@ -3,6 +3,7 @@
 import json
 import math
 
+import numpy as np
 import pytest
 from ardupilot_peer import ArduPilotPeer, parse_sensors
 
@@ -78,16 +79,20 @@ def test_reply_is_compact_json_between_newlines_with_our_truth() -> None:
     assert b" " not in reply
     parsed = json.loads(reply)  # valid JSON too
     assert parsed["timestamp"] == truth.time_s
-    assert parsed["imu"]["gyro"] == list(truth.angular_rate_body_radps)
-    assert parsed["imu"]["accel_body"] == list(truth.specific_force_body_mps2)
-    assert parsed["velocity"] == list(truth.velocity_ned_mps)
-    assert parsed["quaternion"] == list(truth.quaternion)
+    # 9 digits: the same float32 ArduPilot reads; the position (a double there) to 12
+    for got, want in [
+        (parsed["imu"]["gyro"], truth.angular_rate_body_radps),
+        (parsed["imu"]["accel_body"], truth.specific_force_body_mps2),
+        (parsed["velocity"], truth.velocity_ned_mps),
+        (parsed["quaternion"], truth.quaternion),
+    ]:
+        assert np.array(got, np.float32).tolist() == np.array(want, np.float32).tolist()
     assert parsed["position"] == pytest.approx(
-        list(origin.ned(truth.lat_deg, truth.lon_deg, truth.alt_msl_m))
+        list(origin.ned(truth.lat_deg, truth.lon_deg, truth.alt_msl_m)), rel=1e-11, abs=1e-9
     )
     assert parsed["position"][2] == pytest.approx(-300.0, abs=1.0)  # air start 300 m up
     # true airspeed: ArduPilot's SITL sensor divides it by EAS2TAS (codec docstring)
-    assert parsed["airspeed"] == truth.true_airspeed_mps
+    assert parsed["airspeed"] == pytest.approx(truth.true_airspeed_mps, rel=1e-8)
 
 
 def test_arduplots_parser_reads_every_field_of_the_reply() -> None:

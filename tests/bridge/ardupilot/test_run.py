@@ -75,12 +75,18 @@ def peer(served: Served) -> Iterator[ArduPilotPeer]:
 
 
 def test_each_new_frame_is_one_physics_step(served: Served, peer: ArduPilotPeer) -> None:
-    times = [peer.step(neutral())["timestamp"] for _ in range(50)]
-    assert times == pytest.approx([DT_S * (k + 1) for k in range(50)], abs=1e-12)
+    peer.step(neutral())  # (a first step slower than 1 s, compiling, is resent: answered twice)
+    while peer.receive(0.3) is not None:  # drop a second answer to a resent first frame
+        pass
     stats = served.link.stats
-    resent = peer.log.resends  # (a first step slower than 1 s, compiling: resent, answered again)
-    assert (stats.packets, stats.repeated, stats.missed) == (50 + resent, resent, 0)
-    assert stats.replies == stats.packets
+    before = (stats.packets, stats.replies, stats.repeated)
+    start_s = peer.log.states[-1]["timestamp"]
+    times = [peer.step(neutral())["timestamp"] for _ in range(50)]
+    assert times == pytest.approx([start_s + DT_S * (k + 1) for k in range(50)], abs=1e-12)
+    assert start_s == pytest.approx(DT_S)
+    assert (stats.packets - before[0], stats.replies - before[1]) == (50, 50)
+    assert stats.repeated == before[2] and stats.missed == 0
+    assert peer.log.unparsed == 0
 
 
 def test_at_rest_the_accelerometer_reads_gravity(peer: ArduPilotPeer) -> None:
