@@ -135,11 +135,11 @@ class ArduPilotLink:
         """Send ``data`` (one JSON reply) to the autopilot; dropped if none is known."""
         if self.peer is None:
             return
+        self.stats.replies += 1  # (counted first: the peer may read the stats once answered)
         try:
             self._sock.sendto(data, self.peer)
         except (BlockingIOError, ConnectionRefusedError):  # (UDP: lost like any datagram)
-            return
-        self.stats.replies += 1
+            self.stats.replies -= 1
 
 
 __all__ = ["BASE_PORT", "INSTANCE_PORT_STEP", "MAGIC_16", "MAGIC_32", "ArduPilotLink", "LinkStats"]
