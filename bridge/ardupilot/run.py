@@ -133,6 +133,10 @@ class OnBound:
         """After each physics step; False ends the run."""
         return True
 
+    def idle(self) -> bool:
+        """After STOP_CHECK_S without a servo packet; False ends the run."""
+        return True
+
 
 def _serve(request: ArduPilotRequest, out: IO[str], stop: StopFlag, hooks: OnBound | None) -> int:
     world, controls = request.world()
@@ -188,6 +192,8 @@ def _loop(
         while simulation.time_s < end_s and stop.signal is None:
             got = link.receive(STOP_CHECK_S)
             if got is None:
+                if hooks is not None and not hooks.idle():
+                    break
                 continue
             packet, new = got
             count = packet.frame_count

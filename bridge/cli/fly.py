@@ -53,6 +53,8 @@ PX4_ONLY = {"instance": 0, "port": None, "device": None, "lockstep_timeout": 0.0
 # ArduPilot's JSON link: UDP, ArduPilot blocks on each answer (no lockstep timeout, no serial).
 ARDUPILOT_REFUSES = ("device", "lockstep_timeout")
 ARDUPILOT_DEFAULTS = {"instance": 0}
+# What a launched autopilot's main job takes besides the link's options.
+LAUNCH_TAKES = ("mission", "summary", "progress")
 
 
 def _wind(text: str) -> SteadyWind:
@@ -190,6 +192,11 @@ def register(commands: Any) -> None:
         "--device", metavar="/dev/ttyX[:BAUD]", help="HITL over a serial port instead of TCP"
     )
     px4.add_argument("--lockstep-timeout", type=float, help="wait for PX4's answer [s]")
+    px4.add_argument(
+        "--ardupilot",
+        metavar="ARDUPLANE_BINARY",
+        help="start this ArduPlane SITL binary (with --mission: fly the mission on it)",
+    )
     fly.set_defaults(run=run)
 
 
@@ -199,8 +206,12 @@ def _given(args: argparse.Namespace, name: str) -> bool:
 
 
 def _run_ardupilot(args: argparse.Namespace) -> int:
-    """``--autopilot ardupilot``: ArduPilot's JSON link (bridge.ardupilot.run)."""
-    wrong = [n for n in BUILTIN_ONLY if _given(args, n)]
+    """``--autopilot ardupilot``: ArduPilot's JSON link (bridge.ardupilot.run), or launched."""
+    launched = getattr(args, "ardupilot", None) is not None
+    taken = LAUNCH_TAKES if launched else ()
+    wrong = [n for n in BUILTIN_ONLY if n not in taken and _given(args, n)]
+    if not launched and _given(args, "mission"):
+        raise ValueError("--mission with --autopilot ardupilot needs --ardupilot ARDUPLANE_BINARY")
     wrong += [n for n in ARDUPILOT_REFUSES if _given(args, n)]
     if wrong:
         names = ", ".join("--" + n.replace("_", "-") for n in wrong)
@@ -208,6 +219,10 @@ def _run_ardupilot(args: argparse.Namespace) -> int:
     for name, default in ARDUPILOT_DEFAULTS.items():
         if getattr(args, name) is None:
             setattr(args, name, default)
+    if launched:
+        from bridge.ardupilot.launch import launch_from_args
+
+        return launch_from_args(args)
     from bridge.ardupilot.run import fly_from_args  # lazily
 
     return fly_from_args(args)
@@ -229,9 +244,11 @@ def run(args: argparse.Namespace) -> int:
 
         return fly_from_args(args)
     wrong = [n for n in PX4_ONLY if getattr(args, n) is not None]
+    if getattr(args, "ardupilot", None) is not None:
+        wrong.append("ardupilot")
     if wrong:
         names = ", ".join("--" + n.replace("_", "-") for n in wrong)
-        raise ValueError(f"{names}: --autopilot px4 only")
+        raise ValueError(f"{names}: --autopilot px4 or ardupilot only")
     if args.heading is not None and not math.isfinite(args.heading):
         raise ValueError("--heading must be a finite number")
     from bridge.run.builtin import fly_from_args as fly_builtin
