@@ -40,6 +40,7 @@ UPLOAD_ATTEMPTS = 3
 ARM_RETRY_S = 2.0
 ARM_TIMEOUT_S = 60.0
 CONNECT_RETRY_S = 0.5
+GCS_HEARTBEAT_S = 1.0
 DEGE7 = 1e7
 # NAV_CONTROLLER_OUTPUT.aspd_error from ArduPlane is in cm/s ("incorrect units; see
 # PR#7933", ArduPlane/GCS_MAVLink_Plane.cpp)
@@ -64,6 +65,8 @@ class DriverState:
 class MissionDriver(threading.Thread):
     """ArduPilot flown through a mission over MAVLink (module docstring)."""
 
+    seq_offset = 1  # ArduPilot's mission seq of the file's first item (seq 0 is home)
+
     def __init__(
         self,
         url: str,
@@ -84,6 +87,7 @@ class MissionDriver(threading.Thread):
         self.error: str | None = None
         self._stop_requested = threading.Event()
         self._conn: Any = None
+        self._next_heartbeat = 0.0
         self.mission_started_at: float | None = None  # time.monotonic() of the arming
 
     def stop(self) -> None:
@@ -154,9 +158,7 @@ class MissionDriver(threading.Thread):
 
     def _upload(self) -> None:
         self.state.phase = "uploading"
-        wire = [home_item(self.home)] + [
-            from_mission_item(k + 1, item, 1) for k, item in enumerate(self.items)
-        ]
+        wire = self._wire_items()
         conn = self._conn
         for _ in range(UPLOAD_ATTEMPTS):
             conn.mav.mission_count_send(
@@ -183,6 +185,12 @@ class MissionDriver(threading.Thread):
                     self._send_item(wire[message.seq])
                 deadline = time.monotonic() + MISSION_TIMEOUT_S
         raise TimeoutError("the mission upload was not acknowledged")
+
+    def _wire_items(self) -> list[Any]:
+        """The mission as sent: home at seq 0, then the file's items."""
+        return [home_item(self.home)] + [
+            from_mission_item(k + 1, item, 1) for k, item in enumerate(self.items)
+        ]
 
     def _send_item(self, item: Any) -> None:
         conn = self._conn
@@ -247,9 +255,18 @@ class MissionDriver(threading.Thread):
 
     # -- receiving --------------------------------------------------------------------
     def _wait(self, types: tuple[str, ...], deadline: float, what: str) -> Any:
-        """The next message of ``types`` before ``deadline``; every message is noted."""
+        """The next message of ``types`` before ``deadline``; every message is noted.
+
+        A ground station's HEARTBEAT goes out once a second meanwhile.
+        """
         while True:
             self._check_stop()
+            now = time.monotonic()
+            if now >= self._next_heartbeat:
+                self._next_heartbeat = now + GCS_HEARTBEAT_S
+                self._conn.mav.heartbeat_send(
+                    mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0
+                )
             remaining = deadline - time.monotonic()
             if remaining <= 0.0:
                 raise TimeoutError(f"no {what} from ArduPilot" if what else "timeout")
@@ -267,7 +284,7 @@ class MissionDriver(threading.Thread):
             state.mode = message.custom_mode
             state.armed = bool(message.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
         elif kind == "MISSION_ITEM_REACHED":
-            index = message.seq - 1
+            index = message.seq - self.seq_offset
             if 0 <= index < len(self.items) and index not in state.reached:
                 state.reached = [*state.reached, index]
         elif kind == "MISSION_CURRENT":

@@ -41,6 +41,7 @@ from bridge.px4.run import (
     build_world,
     speed_factor,
 )
+from bridge.run.hooks import RunHooks
 from bridge.run.pacer import Pacer
 from bridge.run.stop import EXIT_INTERRUPTED, StopFlag, stop_on_signals
 from sitl.model.state import Controls
@@ -105,7 +106,7 @@ def fly(
     request: ArduPilotRequest,
     out: IO[str] | None = None,
     stop: StopFlag | None = None,
-    hooks: "OnBound | None" = None,
+    hooks: "RunHooks | None" = None,
 ) -> int:
     """Serve ArduPilot (module docstring); the exit status.
 
@@ -123,22 +124,7 @@ def fly(
         return EXIT_INTERRUPTED
 
 
-class OnBound:
-    """What the runner calls after each step and once bound (the launcher's hooks)."""
-
-    def bound(self, link: ArduPilotLink) -> None:
-        """The socket is bound."""
-
-    def after_step(self, world: World) -> bool:
-        """After each physics step; False ends the run."""
-        return True
-
-    def idle(self) -> bool:
-        """After STOP_CHECK_S without a servo packet; False ends the run."""
-        return True
-
-
-def _serve(request: ArduPilotRequest, out: IO[str], stop: StopFlag, hooks: OnBound | None) -> int:
+def _serve(request: ArduPilotRequest, out: IO[str], stop: StopFlag, hooks: RunHooks | None) -> int:
     world, controls = request.world()
     link = ArduPilotLink(request.host, request.port, request.takeover_s)
     _say(out, f"sitl: waiting for ArduPilot's servo packets on UDP {link.host}:{link.port}")
@@ -171,7 +157,7 @@ def _loop(
     out: IO[str],
     recorder: "TlogRecorder | None",
     stop: StopFlag,
-    hooks: OnBound | None = None,
+    hooks: RunHooks | None = None,
 ) -> int:
     """Answer servo packets until the end (module docstring); the exit status."""
     if recorder is not None:

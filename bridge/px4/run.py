@@ -38,6 +38,7 @@ from bridge.px4.link import (
     Px4Link,
     Px4SendTimeoutError,
 )
+from bridge.run.hooks import RunHooks
 from bridge.run.pacer import Pacer
 from bridge.run.stop import EXIT_INTERRUPTED, StopFlag, stop_on_signals
 from sitl.environment.conditions import Environment
@@ -156,22 +157,28 @@ def _say(out: IO[str], text: str) -> None:
     print(text, file=out, flush=True)
 
 
-def fly(request: FlyRequest, out: IO[str] | None = None) -> int:
+def fly(
+    request: FlyRequest,
+    out: IO[str] | None = None,
+    stop: StopFlag | None = None,
+    hooks: RunHooks | None = None,
+) -> int:
     """Serve one PX4 session (module docstring); the exit status.
 
     SIGINT and SIGTERM stop it from the start to the printed stats (bridge.run.stop).
+    ``hooks``: a launcher's (bridge.run.hooks; bridge.px4.launch).
     """
     out = out or sys.stdout
-    stop = StopFlag()
+    stop = stop if stop is not None else StopFlag()
     try:
         with stop_on_signals(stop):
-            return _serve(request, out, stop)
+            return _serve(request, out, stop, hooks)
     except KeyboardInterrupt:  # a second Ctrl-C: closed and flushed on the way out
         _say(sys.stderr, "sitl: interrupted again: stopped at once")
         return EXIT_INTERRUPTED
 
 
-def _serve(request: FlyRequest, out: IO[str], stop: StopFlag) -> int:
+def _serve(request: FlyRequest, out: IO[str], stop: StopFlag, hooks: RunHooks | None = None) -> int:
     """Open the link (and the recorder), fly the session, close both, print the stats."""
     world, controls = build_world(request)
     if request.device is not None:
@@ -194,9 +201,13 @@ def _serve(request: FlyRequest, out: IO[str], stop: StopFlag) -> int:
         _say(out, f"sitl: recording to {request.record}")
     ended = 0
     try:
-        if _accept(link, stop):
+        if hooks is not None:
+            hooks.bound(link)
+        if _accept(link, stop, hooks):
             _say(out, "sitl: PX4 connected")
-            ended = _loop(request, world, link, controls, out, recorder, stop)
+            ended = _loop(request, world, link, controls, out, recorder, stop, hooks)
+        elif not stop:
+            _say(out, "sitl: PX4 never connected; run ended")
         else:
             _say(out, f"sitl: {stop.name} before PX4 connected; run ended")
     finally:
@@ -207,10 +218,10 @@ def _serve(request: FlyRequest, out: IO[str], stop: StopFlag) -> int:
     return ended
 
 
-def _accept(link: Px4Link, stop: StopFlag) -> bool:
-    """Wait for PX4 to connect until a signal; True when connected."""
+def _accept(link: Px4Link, stop: StopFlag, hooks: RunHooks | None = None) -> bool:
+    """Wait for PX4 to connect until a signal (or the hooks give up); True when connected."""
     while not link.accept(STOP_CHECK_S):
-        if stop:
+        if stop or (hooks is not None and not hooks.idle()):
             return False
     return True
 
@@ -223,6 +234,7 @@ def _loop(
     out: IO[str],
     recorder: "TlogRecorder | None" = None,
     stop: StopFlag | None = None,
+    hooks: RunHooks | None = None,
 ) -> int:
     """Step, send, pace, wait until the end (or ``stop`` is set); returns the exit status.
 
@@ -292,6 +304,8 @@ def _loop(
                     stats.rejected_controls += 1
                     if stats.rejected_controls == 1:
                         _say(out, f"sitl: t = {now_s:.3f} s: {error}; previous controls held")
+            if hooks is not None and not hooks.after_step(world):
+                break
     except Px4DisconnectedError as why:
         if isinstance(why, Px4SendTimeoutError):
             _say(sys.stderr, f"sitl: warning: t = {world.time_s:.3f} s: {why}; disconnected")
@@ -304,8 +318,10 @@ def _loop(
         return EXIT_DEPARTED
     if stop:
         _say(out, f"sitl: {stop.name} at t = {world.time_s:.3f} s; run ended")
-    else:
+    elif simulation.time_s >= end_s:
         _say(out, f"sitl: duration reached at t = {world.time_s:.3f} s")
+    else:
+        _say(out, f"sitl: run ended by its launcher at t = {world.time_s:.3f} s")
     _report(world, controls, steps, out)
     return 0
 

@@ -14,7 +14,8 @@ from ardupilot_peer import ArduPilotPeer, neutral
 
 from bridge.ardupilot.codec import encode_servo_packet
 from bridge.ardupilot.link import ArduPilotLink
-from bridge.ardupilot.run import ArduPilotRequest, OnBound, fly
+from bridge.ardupilot.run import ArduPilotRequest, fly
+from bridge.run.hooks import RunHooks
 from bridge.run.stop import StopFlag
 from sitl.profile.aircraft import load_aircraft
 from sitl.sim.world import World
@@ -31,7 +32,7 @@ class Served:
     status: list[int]
 
 
-class _Hooks(OnBound):
+class _Hooks(RunHooks):
     def __init__(self) -> None:
         self.ready = threading.Event()
         self.link: ArduPilotLink | None = None
