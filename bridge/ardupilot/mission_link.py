@@ -291,7 +291,8 @@ class MissionDriver(threading.Thread):
             state.current_seq = message.seq
         elif kind == "STATUSTEXT":
             state.texts = [*state.texts, message.text]
-        elif kind == "NAV_CONTROLLER_OUTPUT" and state.phase == "flying":
+        elif kind == "NAV_CONTROLLER_OUTPUT" and state.phase == "flying" and state.reached:
+            # (from the first item reached on: the take-off's roll and climb are no error)
             for values, value in (
                 (state.alt_errors_m, message.alt_error),
                 (state.airspeed_errors_mps, message.aspd_error * ARDUPLANE_ASPD_ERROR_TO_MPS),

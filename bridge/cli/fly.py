@@ -193,6 +193,11 @@ def register(commands: Any) -> None:
     )
     px4.add_argument("--lockstep-timeout", type=float, help="wait for PX4's answer [s]")
     px4.add_argument(
+        "--px4",
+        metavar="BUILD_DIR",
+        help="start PX4 SITL from this build folder (with --mission: fly the mission on it)",
+    )
+    px4.add_argument(
         "--ardupilot",
         metavar="ARDUPLANE_BINARY",
         help="start this ArduPlane SITL binary (with --mission: fly the mission on it)",
@@ -212,7 +217,7 @@ def _run_ardupilot(args: argparse.Namespace) -> int:
     wrong = [n for n in BUILTIN_ONLY if n not in taken and _given(args, n)]
     if not launched and _given(args, "mission"):
         raise ValueError("--mission with --autopilot ardupilot needs --ardupilot ARDUPLANE_BINARY")
-    wrong += [n for n in ARDUPILOT_REFUSES if _given(args, n)]
+    wrong += [n for n in (*ARDUPILOT_REFUSES, "px4") if _given(args, n)]
     if wrong:
         names = ", ".join("--" + n.replace("_", "-") for n in wrong)
         raise ValueError(f"{names}: not with --autopilot ardupilot")
@@ -233,19 +238,28 @@ def run(args: argparse.Namespace) -> int:
     if args.autopilot == "ardupilot":
         return _run_ardupilot(args)
     if args.autopilot == "px4":
-        wrong = [n for n in BUILTIN_ONLY if _given(args, n)]
+        launched = getattr(args, "px4", None) is not None
+        if not launched and _given(args, "mission"):
+            raise ValueError("--mission with --autopilot px4 needs --px4 BUILD_DIR")
+        if _given(args, "ardupilot"):
+            raise ValueError("--ardupilot: --autopilot ardupilot only")
+        taken = LAUNCH_TAKES if launched else ()
+        wrong = [n for n in BUILTIN_ONLY if n not in taken and _given(args, n)]
         if wrong:
             names = ", ".join("--" + n.replace("_", "-") for n in wrong)
             raise ValueError(f"{names}: built-in autopilot only (not with --autopilot px4)")
         for name, default in PX4_ONLY.items():
             if getattr(args, name) is None:
                 setattr(args, name, default)
+        if launched:
+            from bridge.px4.launch import launch_from_args
+
+            return launch_from_args(args)
         from bridge.px4.run import fly_from_args  # lazily: pymavlink only for fly
 
         return fly_from_args(args)
     wrong = [n for n in PX4_ONLY if getattr(args, n) is not None]
-    if getattr(args, "ardupilot", None) is not None:
-        wrong.append("ardupilot")
+    wrong += [n for n in ("ardupilot", "px4") if getattr(args, n, None) is not None]
     if wrong:
         names = ", ".join("--" + n.replace("_", "-") for n in wrong)
         raise ValueError(f"{names}: --autopilot px4 or ardupilot only")

@@ -396,6 +396,11 @@ def _report(world: World, controls: Controls, steps: int, out: IO[str]) -> None:
 
 def fly_from_args(args: argparse.Namespace) -> int:
     """Run ``sitl fly`` from parsed arguments; ValueError names a bad one."""
+    return fly(request_from_args(args))
+
+
+def request_from_args(args: argparse.Namespace) -> FlyRequest:
+    """The FlyRequest of parsed ``sitl fly --autopilot px4`` arguments (ValueError: bad one)."""
     if args.instance < 0:
         raise ValueError(f"--instance must be >= 0, got {args.instance}")
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
@@ -422,4 +427,4 @@ def fly_from_args(args: argparse.Namespace) -> int:
         baud=baud,
         record=getattr(args, "record", None),
     )
-    return fly(request)
+    return request

@@ -232,6 +232,11 @@ def _report(
 ) -> FlightReport:
     """The built-in main job's FlightReport of a launched autopilot's flight."""
     driver = hooks.driver
+    if hooks.world is not None:  # touchdowns, liftoffs, a crash: the world's own events
+        hooks.events.extend(
+            EventLine(e.time_s, "world", e.kind, e.message) for e in hooks.world.events
+        )
+        hooks.events.sort(key=lambda e: e.time_s)
     reached_ap = [] if driver is None else driver.state.reached
     ours = {i for i, d in hooks.closest_m.items() if d <= REACH_TOLERANCE_M}
     reached = tuple(i for i in reached_ap if i in ours or i not in hooks.targets)
