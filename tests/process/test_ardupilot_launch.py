@@ -17,33 +17,17 @@ import time
 from pathlib import Path
 
 import pytest
-
-from sitl.autopilot.mission.executor import Command, MissionItem
-from sitl.autopilot.mission.files import save_mission
-from sitl.autopilot.mission.mission_file import MissionFile
-from sitl.geodesy import LocalFrame
+from launch_helpers import HOME, gone, plan
 
 SUPPORT = Path(__file__).parents[1] / "support"
 ROOT = Path(__file__).parents[2]
 PROCESS_TIMEOUT_S = 180.0  # (a guard against a hang, not a speed test)
-HOME = LocalFrame(35.0844, -106.6504, 1632.0)
 
 
 def fake_binary(tmp_path: Path) -> Path:
     path = tmp_path / "arduplane"
     path.write_text(f'#!/bin/sh\nexec {sys.executable} {SUPPORT / "fake_arduplane.py"} "$@"\n')
     path.chmod(0o755)
-    return path
-
-
-def plan(tmp_path: Path) -> Path:
-    def at(north: float, east: float, alt: float, command: int = Command.NAV_WAYPOINT):
-        lat, lon = HOME.to_geodetic(north, east)
-        return MissionItem(command, round(lat, 7), round(lon, 7), alt)
-
-    items = (at(2000, 0, 100, Command.NAV_TAKEOFF), at(4000, 0, 200), at(4000, 3000, 200))
-    path = tmp_path / "m.plan"
-    save_mission(path, MissionFile(items=items, home=(HOME.lat_deg, HOME.lon_deg, HOME.alt_msl_m)))
     return path
 
 
@@ -60,14 +44,6 @@ def start(tmp_path: Path, *args: str) -> tuple[subprocess.Popen[str], Path]:
         cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=ROOT
     )
     return proc, report
-
-
-def gone(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return True
-    return False
 
 
 def test_a_mission_claimed_but_not_flown_is_incomplete_and_the_group_stopped(tmp_path) -> None:
