@@ -66,6 +66,7 @@ class MissionDriver(threading.Thread):
     """ArduPilot flown through a mission over MAVLink (module docstring)."""
 
     seq_offset = 1  # ArduPilot's mission seq of the file's first item (seq 0 is home)
+    aspd_error_to_mps = ARDUPLANE_ASPD_ERROR_TO_MPS  # NAV_CONTROLLER_OUTPUT.aspd_error's unit
 
     def __init__(
         self,
@@ -295,7 +296,7 @@ class MissionDriver(threading.Thread):
             # (from the first item reached on: the take-off's roll and climb are no error)
             for values, value in (
                 (state.alt_errors_m, message.alt_error),
-                (state.airspeed_errors_mps, message.aspd_error * ARDUPLANE_ASPD_ERROR_TO_MPS),
+                (state.airspeed_errors_mps, message.aspd_error * self.aspd_error_to_mps),
                 (state.xtrack_errors_m, message.xtrack_error),
             ):
                 if math.isfinite(value):

@@ -1,6 +1,7 @@
-"""``sitl fly``: the world flown by the built-in autopilot or by PX4 (the CLI half).
+"""``sitl fly``: the world flown by the built-in autopilot, PX4 or ArduPilot (the CLI half).
 
-    sitl fly [--mission FILE] [--aircraft c172] [--autopilot builtin|px4] [--speed 1|N|max]
+    sitl fly [--mission FILE] [--aircraft c172] [--autopilot builtin|px4|ardupilot]
+             [--speed 1|N|max]
              [--duration S] [--seed N] [--wind SPEED@FROM_DEG]
              [--turbulence light|moderate|severe] [--fail NAME[=VALUE]@T ...]
              [--record FILE.tlog] [--summary FILE.json] [--truth] [--progress]
@@ -9,8 +10,12 @@
              [--lat DEG --lon DEG --heading DEG --field-elevation M] [--mqtt URL ...]
              [--bind HOST] [--max-peers N]
     PX4 only: [--instance N | --port P] [--device /dev/ttyX[:BAUD]] [--lockstep-timeout S]
+             [--px4 BUILD_DIR [--mission FILE] [--summary FILE.json]]
+    ArduPilot: [--instance N | --port P] [--ardupilot BINARY [--mission FILE] [--summary F]]
 
-The runners are bridge.run.builtin (built-in autopilot) and bridge.px4.run (PX4);
+The runners are bridge.run.builtin (built-in autopilot), bridge.px4.run (PX4) and
+bridge.ardupilot.run (ArduPilot); the launchers bridge.px4.launch and
+bridge.ardupilot.launch start the autopilot itself;
 exit status as bridge.run.summary documents (2: bad arguments or a bad mission file).
 """
 

@@ -34,6 +34,7 @@ PARAM_ATTEMPTS = 3
 PARAM_TIMEOUT_S = 1.0
 MAV_PARAM_TYPE_INT32, MAV_PARAM_TYPE_REAL32 = 6, 9
 READY_TEXT = "ready for takeoff"
+NAV_OUTPUT_INTERVAL_US = 250_000  # NAV_CONTROLLER_OUTPUT at 4 Hz
 
 
 def px4_mode(main: int, sub: int = 0) -> int:
@@ -56,6 +57,7 @@ class Px4MissionDriver(MissionDriver):
     """PX4 flown through a mission over MAVLink (module docstring)."""
 
     seq_offset = 0
+    aspd_error_to_mps = 1.0  # PX4 sends NAV_CONTROLLER_OUTPUT.aspd_error in m/s
 
     def __init__(self, *args: Any, params: Path, **kwargs: Any) -> None:
         """As MissionDriver, with the QGC parameter file to set after boot."""
@@ -65,6 +67,11 @@ class Px4MissionDriver(MissionDriver):
         self._position = False
 
     def _wait_ready(self) -> None:
+        conn = self._conn  # the offboard link streams no NAV_CONTROLLER_OUTPUT unless asked
+        conn.mav.command_long_send(
+            conn.target_system, conn.target_component, mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 0,
+            mavlink.MAVLINK_MSG_ID_NAV_CONTROLLER_OUTPUT, NAV_OUTPUT_INTERVAL_US, 0, 0, 0, 0, 0,
+        )  # fmt: skip
         self.state.phase = "setting parameters"
         for name, value, kind in self.params:
             self._set_param(name, value, kind)

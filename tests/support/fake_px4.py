@@ -73,7 +73,7 @@ def main() -> int:
     peer = Px4Peer(4560 + args.i)
     peer.start()
     udp = Udp(14540 + args.i)
-    mode, expected, reached_at, seen = 0, 0, None, 0
+    mode, expected, reached_at, seen, next_seq = 0, 0, None, 0, 0
     while peer.pump():
         sensors = len(peer.log.sensor_time_usec)
         for message in udp.poll():
@@ -102,9 +102,9 @@ def main() -> int:
                 elif message.command == 400:
                     peer.armed = bool(report["params"]) and bool(expected)
                     save()
-                if mode == (4 << 16) | (4 << 24) and peer.armed and reached_at is None:
-                    reached_at = sensors
                 udp.mav.command_ack_send(message.command, 0)
+        if mode == (4 << 16) | (4 << 24) and peer.armed and reached_at is None:
+            reached_at = sensors  # (the mission runs from here)
         if sensors - seen >= STATUS_EVERY_SENSORS:
             seen = sensors
             base = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (128 if peer.armed else 0)
@@ -113,11 +113,10 @@ def main() -> int:
             udp.mav.global_position_int_send(0, 350844000, -1066504000, 1632000, 0, 0, 0, 0, 0)
             if report["params"]:
                 udp.mav.statustext_send(6, b"Ready for takeoff!")
-        if reached_at is not None and sensors > reached_at:
-            seq = (sensors - reached_at) // FAKE_REACH_SENSORS
-            if seq < expected and report.setdefault("reached", []) == list(range(seq)):
-                report["reached"].append(seq)
-                udp.mav.mission_item_reached_send(seq)
+        due = reached_at is not None and sensors >= reached_at + next_seq * FAKE_REACH_SENSORS
+        if due and next_seq < expected:
+            udp.mav.mission_item_reached_send(next_seq)
+            next_seq += 1
     return 0
 
 
