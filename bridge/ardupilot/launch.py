@@ -34,10 +34,10 @@ from pathlib import Path
 
 from rich.console import Console
 
-from bridge.ardupilot.link import ArduPilotLink
+from bridge.ardupilot.link import INSTANCE_PORT_STEP, ArduPilotLink
 from bridge.ardupilot.mission_link import MissionDriver
 from bridge.ardupilot.run import ArduPilotRequest, fly, request_from_args
-from bridge.run.builtin import mission_heading_deg
+from bridge.run.builtin import DEFAULT_MISSION_DURATION_S, mission_heading_deg
 from bridge.run.child import ChildProcess
 from bridge.run.launched import Launched, Start, run_launched
 from bridge.run.summary import expected_items
@@ -47,8 +47,6 @@ from sitl.geodesy import LocalFrame
 
 PARAMS_DIR = Path(__file__).resolve().parents[2] / "missions" / "ardupilot"
 MAVLINK_BASE_PORT = 5760  # ArduPilot SITL's SERIAL0 (TCP), + 10 per instance
-INSTANCE_PORT_STEP = 10
-DEFAULT_MISSION_DURATION_S = 3600.0  # the built-in main job's (bridge.run.builtin)
 READY_TIMEOUT_S = 180.0  # wall time [s] for ArduPilot to boot, align and pass its checks
 NICE = 10  # the autopilot runs niced: the simulator answers first
 

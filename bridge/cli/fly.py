@@ -114,7 +114,7 @@ def register(commands: Any) -> None:
     fly.add_argument(
         "--duration",
         type=float,
-        help="simulated seconds (builtin: default 3600 with a mission, else until Ctrl-C)",
+        help="simulated seconds (default 3600 with a mission, else until Ctrl-C)",
     )
     fly.add_argument("--seed", type=int, default=0, help="seed of every random draw")
     fly.add_argument(

@@ -34,7 +34,7 @@ from rich.console import Console
 from bridge.px4.link import BASE_PORT, Px4Link
 from bridge.px4.mission_link import Px4MissionDriver
 from bridge.px4.run import FlyRequest, fly, request_from_args
-from bridge.run.builtin import mission_heading_deg
+from bridge.run.builtin import DEFAULT_MISSION_DURATION_S, mission_heading_deg
 from bridge.run.child import ChildProcess
 from bridge.run.launched import Launched, Start, run_launched
 from bridge.run.summary import expected_items
@@ -45,7 +45,6 @@ from sitl.geodesy import LocalFrame
 PARAMS_DIR = Path(__file__).resolve().parents[2] / "missions" / "px4"
 AIRFRAME = "1030"  # "Plane SITL" (docs/PROTOCOL.md section 1)
 SDK_BASE_PORT = 14540  # PX4's offboard link sends to 14540 + N
-DEFAULT_MISSION_DURATION_S = 3600.0  # the built-in main job's
 READY_TIMEOUT_S = 240.0  # wall time [s] to boot, take the parameters and pass preflight
 NICE = 10
 
