@@ -30,10 +30,11 @@ from typing import Any
 from bridge.mavlink.dialect import mavlink
 from bridge.vehicle.mission_items import from_mission_item, home_item
 from sitl.autopilot.mission.executor import MissionItem
+from sitl.autopilot.modes import Mode
 from sitl.geodesy import LocalFrame
 
 GCS_SYSTEM_ID, GCS_COMPONENT_ID = 245, 190  # a ground station's ids (not MAVProxy's 255)
-ARDUPLANE_AUTO = 10  # ArduPlane custom_mode AUTO (docs/PROTOCOL.md section 2)
+ARDUPLANE_AUTO = int(Mode.AUTO)  # ArduPlane custom_mode AUTO (docs/PROTOCOL.md section 2)
 STREAM_RATE_HZ = 4
 MISSION_TIMEOUT_S = 5.0  # per upload attempt
 UPLOAD_ATTEMPTS = 3
@@ -90,6 +91,13 @@ class MissionDriver(threading.Thread):
         self._conn: Any = None
         self._next_heartbeat = 0.0
         self.mission_started_at: float | None = None  # time.monotonic() of the arming
+
+    def mode_name(self) -> str:
+        """The autopilot's mode now, by ArduPlane's names."""
+        mode = self.state.mode
+        if mode is None:
+            return "-"
+        return Mode(mode).name if mode in Mode._value2member_map_ else f"mode {mode}"
 
     def stop(self) -> None:
         """Ask the thread to end (it closes its connection)."""

@@ -25,10 +25,18 @@ from typing import Any
 from bridge.ardupilot.mission_link import ARM_RETRY_S, ARM_TIMEOUT_S, MissionDriver
 from bridge.mavlink.dialect import mavlink
 from bridge.vehicle.mission_items import from_mission_item
+from bridge.vehicle.modes import (
+    MODE_OF_PX4,
+    PX4_MAIN_AUTO,
+    PX4_MAIN_MANUAL,
+    PX4_SUB_MISSION,
+    PX4_SUB_TAKEOFF,
+)
 
 # PX4's custom modes: main mode in bits 16-23, sub mode in bits 24-31 (px4_custom_mode.h)
-MAIN_MANUAL, MAIN_AUTO = 1, 4
-SUB_TAKEOFF, SUB_MISSION = 2, 4
+MAIN_MANUAL, MAIN_AUTO = PX4_MAIN_MANUAL, PX4_MAIN_AUTO
+SUB_TAKEOFF, SUB_MISSION = PX4_SUB_TAKEOFF, PX4_SUB_MISSION
+BYTE = 0xFF
 MANUAL_HOLD_S = 1.5
 PARAM_ATTEMPTS = 3
 PARAM_TIMEOUT_S = 1.0
@@ -65,6 +73,14 @@ class Px4MissionDriver(MissionDriver):
         self.params = read_params(params)
         self._ready_text = False
         self._position = False
+
+    def mode_name(self) -> str:
+        """PX4's mode now, as ArduPlane names its equivalent (bridge.vehicle.modes)."""
+        mode = self.state.mode
+        if mode is None:
+            return "-"
+        known = MODE_OF_PX4.get(((mode >> 16) & BYTE, (mode >> 24) & BYTE))
+        return known.name if known is not None else f"PX4 mode {mode:#x}"
 
     def _wait_ready(self) -> None:
         conn = self._conn  # the offboard link streams no NAV_CONTROLLER_OUTPUT unless asked

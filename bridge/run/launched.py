@@ -56,6 +56,7 @@ class Driver(Protocol):
     error: str | None
 
     def start(self) -> None: ...
+    def mode_name(self) -> str: ...
     def stop(self) -> None: ...
     def join(self, timeout: float | None = None) -> None: ...
 
@@ -165,7 +166,7 @@ class LaunchedFlight(RunHooks):
         driver = self.driver
         if driver is not None:
             state = driver.state
-            parts.append(state.phase if state.phase != "flying" else f"mode {state.mode}")
+            parts.append(state.phase if state.phase != "flying" else driver.mode_name())
             seq = state.current_seq
             item = "-" if seq is None else str(seq - driver.seq_offset)  # type: ignore[attr-defined]
             parts.append(f"item {item}/{len(self.launched.items) - 1}")
