@@ -1,6 +1,7 @@
-"""``sitl fly``: the world flown by the built-in autopilot or by PX4 (the CLI half).
+"""``sitl fly``: the world flown by the built-in autopilot, PX4 or ArduPilot (the CLI half).
 
-    sitl fly [--mission FILE] [--aircraft c172] [--autopilot builtin|px4] [--speed 1|N|max]
+    sitl fly [--mission FILE] [--aircraft c172] [--autopilot builtin|px4|ardupilot]
+             [--speed 1|N|max]
              [--duration S] [--seed N] [--wind SPEED@FROM_DEG]
              [--turbulence light|moderate|severe] [--fail NAME[=VALUE]@T ...]
              [--record FILE.tlog] [--summary FILE.json] [--truth] [--progress]
@@ -10,8 +11,12 @@
              [--bind HOST] [--max-peers N] [--web [HOST:]PORT [--web-controls]]
              [--flightgear [HOST:]PORT]
     PX4 only: [--instance N | --port P] [--device /dev/ttyX[:BAUD]] [--lockstep-timeout S]
+             [--px4 BUILD_DIR [--mission FILE] [--summary FILE.json]]
+    ArduPilot: [--instance N | --port P] [--ardupilot BINARY [--mission FILE] [--summary F]]
 
-The runners are bridge.run.builtin (built-in autopilot) and bridge.px4.run (PX4);
+The runners are bridge.run.builtin (built-in autopilot), bridge.px4.run (PX4) and
+bridge.ardupilot.run (ArduPilot); the launchers bridge.px4.launch and
+bridge.ardupilot.launch start the autopilot itself;
 exit status as bridge.run.summary documents (2: bad arguments or a bad mission file).
 """
 
@@ -52,6 +57,11 @@ EXIT_STATUS_HELP = (
 )
 # Options only PX4's runner takes, with their defaults.
 PX4_ONLY = {"instance": 0, "port": None, "device": None, "lockstep_timeout": 0.010}
+# ArduPilot's JSON link: UDP, ArduPilot blocks on each answer (no lockstep timeout, no serial).
+ARDUPILOT_REFUSES = ("device", "lockstep_timeout")
+ARDUPILOT_DEFAULTS = {"instance": 0}
+# What a launched autopilot's main job takes besides the link's options.
+LAUNCH_TAKES = ("mission", "summary", "progress")
 
 
 def _wind(text: str) -> SteadyWind:
@@ -99,14 +109,14 @@ def register(commands: Any) -> None:
         help="fly a mission, or serve ground stations, with the built-in autopilot or PX4",
         epilog=EXIT_STATUS_HELP,
     )
-    fly.add_argument("--autopilot", choices=("builtin", "px4"), default="builtin")
+    fly.add_argument("--autopilot", choices=("builtin", "px4", "ardupilot"), default="builtin")
     fly.add_argument("--mission", metavar="FILE", help="QGC .plan or WPL 110 file to fly")
     fly.add_argument("--aircraft", default="c172", help="profile name (sitl aircraft list)")
     fly.add_argument("--speed", help="1 (real time, builtin default), N (N x) or max")
     fly.add_argument(
         "--duration",
         type=float,
-        help="simulated seconds (builtin: default 3600 with a mission, else until Ctrl-C)",
+        help="simulated seconds (default 3600 with a mission, else until Ctrl-C)",
     )
     fly.add_argument("--seed", type=int, default=0, help="seed of every random draw")
     fly.add_argument(
@@ -182,13 +192,27 @@ def register(commands: Any) -> None:
 
     add_web_arguments(fly)
     add_flightgear_arguments(fly)
-    px4 = fly.add_argument_group("PX4 only")
-    px4.add_argument("--instance", type=int, help="PX4 instance N: TCP port 4560+N")
-    px4.add_argument("--port", type=int, help="TCP port (overrides --instance; 0: any free one)")
+    px4 = fly.add_argument_group("PX4 and ArduPilot")
+    px4.add_argument(
+        "--instance", type=int, help="autopilot instance N: PX4 TCP 4560+N, ArduPilot UDP 9002+10N"
+    )
+    px4.add_argument(
+        "--port", type=int, help="TCP (PX4) or UDP (ArduPilot) port (overrides --instance; 0: any)"
+    )
     px4.add_argument(
         "--device", metavar="/dev/ttyX[:BAUD]", help="HITL over a serial port instead of TCP"
     )
     px4.add_argument("--lockstep-timeout", type=float, help="wait for PX4's answer [s]")
+    px4.add_argument(
+        "--px4",
+        metavar="BUILD_DIR",
+        help="start PX4 SITL from this build folder (with --mission: fly the mission on it)",
+    )
+    px4.add_argument(
+        "--ardupilot",
+        metavar="ARDUPLANE_BINARY",
+        help="start this ArduPlane SITL binary (with --mission: fly the mission on it)",
+    )
     fly.set_defaults(run=run)
 
 
@@ -197,23 +221,59 @@ def _given(args: argparse.Namespace, name: str) -> bool:
     return value not in (None, False, [], ())
 
 
+def _run_ardupilot(args: argparse.Namespace) -> int:
+    """``--autopilot ardupilot``: ArduPilot's JSON link (bridge.ardupilot.run), or launched."""
+    launched = getattr(args, "ardupilot", None) is not None
+    taken = LAUNCH_TAKES if launched else ()
+    wrong = [n for n in BUILTIN_ONLY if n not in taken and _given(args, n)]
+    if not launched and _given(args, "mission"):
+        raise ValueError("--mission with --autopilot ardupilot needs --ardupilot ARDUPLANE_BINARY")
+    wrong += [n for n in (*ARDUPILOT_REFUSES, "px4") if _given(args, n)]
+    if wrong:
+        names = ", ".join("--" + n.replace("_", "-") for n in wrong)
+        raise ValueError(f"{names}: not with --autopilot ardupilot")
+    for name, default in ARDUPILOT_DEFAULTS.items():
+        if getattr(args, name) is None:
+            setattr(args, name, default)
+    if launched:
+        from bridge.ardupilot.launch import launch_from_args
+
+        return launch_from_args(args)
+    from bridge.ardupilot.run import fly_from_args  # lazily
+
+    return fly_from_args(args)
+
+
 def run(args: argparse.Namespace) -> int:
     """Run ``sitl fly`` from its parsed arguments; ValueError names a bad one."""
+    if args.autopilot == "ardupilot":
+        return _run_ardupilot(args)
     if args.autopilot == "px4":
-        wrong = [n for n in BUILTIN_ONLY if _given(args, n)]
+        launched = getattr(args, "px4", None) is not None
+        if not launched and _given(args, "mission"):
+            raise ValueError("--mission with --autopilot px4 needs --px4 BUILD_DIR")
+        if _given(args, "ardupilot"):
+            raise ValueError("--ardupilot: --autopilot ardupilot only")
+        taken = LAUNCH_TAKES if launched else ()
+        wrong = [n for n in BUILTIN_ONLY if n not in taken and _given(args, n)]
         if wrong:
             names = ", ".join("--" + n.replace("_", "-") for n in wrong)
             raise ValueError(f"{names}: built-in autopilot only (not with --autopilot px4)")
         for name, default in PX4_ONLY.items():
             if getattr(args, name) is None:
                 setattr(args, name, default)
+        if launched:
+            from bridge.px4.launch import launch_from_args
+
+            return launch_from_args(args)
         from bridge.px4.run import fly_from_args  # lazily: pymavlink only for fly
 
         return fly_from_args(args)
     wrong = [n for n in PX4_ONLY if getattr(args, n) is not None]
+    wrong += [n for n in ("ardupilot", "px4") if getattr(args, n, None) is not None]
     if wrong:
         names = ", ".join("--" + n.replace("_", "-") for n in wrong)
-        raise ValueError(f"{names}: --autopilot px4 only")
+        raise ValueError(f"{names}: --autopilot px4 or ardupilot only")
     if args.heading is not None and not math.isfinite(args.heading):
         raise ValueError("--heading must be a finite number")
     from bridge.run.builtin import fly_from_args as fly_builtin
