@@ -36,6 +36,7 @@ from rich.console import Console
 
 from bridge.ardupilot.link import INSTANCE_PORT_STEP, ArduPilotLink
 from bridge.ardupilot.mission_link import MissionDriver
+from bridge.ardupilot.parm import params_file
 from bridge.ardupilot.run import ArduPilotRequest, fly, request_from_args
 from bridge.run.builtin import DEFAULT_MISSION_DURATION_S, mission_heading_deg
 from bridge.run.child import ChildProcess
@@ -45,7 +46,6 @@ from sitl.autopilot.mission.executor import MissionItem
 from sitl.autopilot.mission.files import load_mission
 from sitl.geodesy import LocalFrame
 
-PARAMS_DIR = Path(__file__).resolve().parents[2] / "missions" / "ardupilot"
 MAVLINK_BASE_PORT = 5760  # ArduPilot SITL's SERIAL0 (TCP), + 10 per instance
 READY_TIMEOUT_S = 180.0  # wall time [s] for ArduPilot to boot, align and pass its checks
 NICE = 10  # the autopilot runs niced: the simulator answers first
@@ -120,14 +120,6 @@ def launch(request: LaunchRequest, console: Console | None = None) -> int:
             lambda stop, hooks: fly(r, sys.stdout, stop, hooks),
             console,
         )
-
-
-def params_file(profile: str) -> Path:
-    """The profile's ArduPlane parameter file (ValueError if the repository has none)."""
-    path = PARAMS_DIR / f"{profile}.parm"
-    if not path.is_file():
-        raise ValueError(f"no ArduPlane parameters for {profile!r} ({path} missing)")
-    return path
 
 
 def launch_from_args(args: argparse.Namespace) -> int:

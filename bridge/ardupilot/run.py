@@ -30,6 +30,7 @@ from typing import IO, TYPE_CHECKING
 
 from bridge.ardupilot.codec import Origin, encode_reply
 from bridge.ardupilot.link import BASE_PORT, INSTANCE_PORT_STEP, TAKEOVER_S, ArduPilotLink
+from bridge.ardupilot.parm import params_file, read_parm
 from bridge.px4.run import (
     EXIT_DEPARTED,
     HOME_ELEVATION_M,
@@ -52,9 +53,13 @@ from sitl.sim.world import World
 
 if TYPE_CHECKING:
     from bridge.recording.recorder import TlogRecorder
+    from bridge.run.views import RunViews
 
 # a pulse outside this range [us] is no servo's: the packet's controls are refused
 PWM_VALID_MAX_US = 3000
+# the loiter circle the page draws [m] when the profile's parameter file sets none:
+# ArduPlane's WP_LOITER_RAD default (ArduPlane/Parameters.cpp)
+ARDUPLANE_LOITER_RADIUS_M = 60.0
 
 
 @dataclass(frozen=True)
@@ -74,6 +79,8 @@ class ArduPilotRequest:
     field_elevation_m: float = HOME_ELEVATION_M
     record: str | None = None  # tlog path (bridge.recording.recorder)
     takeover_s: float = TAKEOVER_S  # a silent autopilot is gone after this [s]
+    # --web and --flightgear (bridge.run.views), as parsed; None: neither
+    views_args: argparse.Namespace | None = None
 
     def world(self) -> tuple[World, Controls]:
         """The world at home (bridge.px4.run.build_world: the one start of both links)."""
@@ -138,15 +145,46 @@ def _serve(request: ArduPilotRequest, out: IO[str], stop: StopFlag, hooks: RunHo
             link.close()
             raise ValueError(f"--record {request.record}: {error.strerror or error}") from None
         _say(out, f"sitl: recording to {request.record}")
+    views = None
     try:
+        views = _views(request, out)
         if hooks is not None:
             hooks.bound(link)
-        return _loop(request, world, link, controls, out, recorder, stop, hooks)
+        return _loop(request, world, link, controls, out, recorder, stop, hooks, views)
     finally:
         link.close()
+        if views is not None:
+            views.close()
         if recorder is not None:
             recorder.close()
         _say(out, f"sitl: stats {link.stats.line()}")
+
+
+def _views(request: ArduPilotRequest, out: IO[str]) -> "RunViews | None":
+    """The page and FlightGear output the arguments ask for (bridge.run.views)."""
+    if request.views_args is None:
+        return None
+    from bridge.run.views import RunViews
+    from sitl.geodesy import LocalFrame
+
+    return RunViews.from_args(
+        request.views_args,
+        home=LocalFrame(request.lat_deg, request.lon_deg, request.field_elevation_m),
+        aircraft=request.aircraft,
+        heading_rad=math.radians(request.heading_deg),
+        loiter_radius_m=_loiter_radius_m(request.aircraft.name),
+        source="ardupilot",
+        say=lambda line: _say(out, line),
+    )
+
+
+def _loiter_radius_m(profile: str) -> float:
+    """WP_LOITER_RAD [m] of the profile's parameter file (the JSON link carries none)."""
+    try:
+        values = read_parm(params_file(profile))
+    except ValueError:
+        return ARDUPLANE_LOITER_RADIUS_M
+    return abs(values.get("WP_LOITER_RAD", ARDUPLANE_LOITER_RADIUS_M))
 
 
 def _loop(
@@ -158,6 +196,7 @@ def _loop(
     recorder: "TlogRecorder | None",
     stop: StopFlag,
     hooks: RunHooks | None = None,
+    views: "RunViews | None" = None,
 ) -> int:
     """Answer servo packets until the end (module docstring); the exit status."""
     if recorder is not None:
@@ -216,6 +255,9 @@ def _loop(
                 pacer.wait(simulation.time_s)
             reply = encode_reply(simulation.truth(), origin)
             link.reply(reply)
+            if views is not None:
+                # the JSON link carries no mode or arming: the page shows the autopilot
+                views.after_step(world, controls, {"mode": "ArduPilot", "armed": None})
             if hooks is not None and not hooks.after_step(world):
                 break
     except (CrashError, NonFiniteStateError) as error:
@@ -260,6 +302,7 @@ def request_from_args(args: argparse.Namespace) -> ArduPilotRequest:
         if args.field_elevation is None
         else args.field_elevation,
         record=getattr(args, "record", None),
+        views_args=args,
     )
 
 

@@ -1,10 +1,8 @@
 """missions/ardupilot/<profile>.parm: ArduPilot's NAME VALUE format, matching the profile."""
 
-from pathlib import Path
-
 import pytest
 
-from bridge.ardupilot.launch import params_file
+from bridge.ardupilot.parm import params_file, read_parm
 from sitl.profile.aircraft import load_aircraft
 
 FUNCTION = {"aileron": 4, "elevator": 19, "throttle": 70, "rudder": 21}  # SERVOn_FUNCTION
@@ -14,20 +12,6 @@ REQUIRED = (
     "TRIM_THROTTLE", "TECS_CLMB_MAX", "TECS_SINK_MAX", "RLL_RATE_FF", "PTCH_RATE_FF",
     "TKOFF_ROTATE_SPD", "WP_RADIUS", "ROLL_LIMIT_DEG",
 )  # fmt: skip
-
-
-def read_parm(path: Path) -> dict[str, float]:
-    """ArduPilot's defaults file: NAME VALUE per line, '#' comments (AP_Param's reader)."""
-    values: dict[str, float] = {}
-    for line in path.read_text().splitlines():
-        line = line.split("#", 1)[0].strip()
-        if not line:
-            continue
-        name, value = line.replace(",", " ").split()
-        assert name not in values, f"{name} twice"
-        assert name == name.upper() and len(name) <= 16, name  # AP_MAX_NAME_SIZE
-        values[name] = float(value)
-    return values
 
 
 @pytest.mark.parametrize("profile", ["c172", "book-c172"])
