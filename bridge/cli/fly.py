@@ -3,6 +3,7 @@
     sitl fly [--mission FILE] [--aircraft c172] [--autopilot builtin|px4] [--speed 1|N|max]
              [--duration S] [--seed N] [--wind SPEED@FROM_DEG]
              [--turbulence light|moderate|severe] [--fail NAME[=VALUE]@T ...]
+             [--sensor-config FILE]
              [--record FILE.tlog] [--summary FILE.json] [--truth] [--progress]
              [--gcs URL ...] [--sdk URL ...] [--no-mavlink] [--sysid N]
              [--identity ardupilot|generic|px4] [--air-start | --runway]
@@ -33,6 +34,7 @@ BUILTIN_ONLY = (
     "turbulence",
     "fail",
     "summary",
+    "sensor_config",
     "truth",
     "progress",
     "gcs",
@@ -118,6 +120,9 @@ def register(commands: Any) -> None:
         default=[],
         metavar="NAME[=VALUE]@T",
         help="inject a failure at simulated time T [s] (sitl.sim.faults)",
+    )
+    fly.add_argument(
+        "--sensor-config", metavar="FILE", help="sensor rates and errors (TOML or JSON)"
     )
     fly.add_argument("--record", metavar="FILE.tlog", help="record every MAVLink message + truth")
     fly.add_argument("--summary", metavar="FILE.json", help="write the summary as JSON")

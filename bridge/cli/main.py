@@ -19,6 +19,8 @@
     sitl autopilot --connect tcp:HOST:PORT [--mission FILE] [--truth] [--summary FILE]
     sitl replay FILE.tlog --check [--tolerance-m M] | --gcs URL [--speed N|max]
     sitl report FILE.tlog -o DIR
+    sitl batch SUITE.toml [--workers N] [--ray [ADDRESS]] [--out DIR] [--junit FILE]
+               [--filter TEXT] [--fail-fast] [--resume DIR]
     sitl aircraft list
     sitl aircraft show NAME
 
@@ -45,6 +47,7 @@ EXTENSIONS = (
     "bridge.cli.autopilot",  # sitl autopilot --connect: the built-in autopilot as PX4
     "bridge.cli.replay",  # sitl replay FILE.tlog --check | --gcs URL
     "bridge.cli.report",  # sitl report FILE.tlog -o DIR
+    "bridge.cli.batch",  # sitl batch SUITE.toml: scenario suites, local pool or Ray
 )
 
 EXIT_USAGE = 2

@@ -45,6 +45,7 @@ from bridge.run.progress import FlightProgress, summary_table
 from bridge.run.service import Service
 from bridge.run.stop import EXIT_INTERRUPTED, StopFlag, stop_on_signals
 from bridge.run.summary import CompletionWatch, FlightReport, flight_report
+from sitl.autopilot.flight.landing import LandingWatch
 from sitl.autopilot.flight.loop import FlightLoop
 from sitl.autopilot.mission.executor import NAV_COMMANDS, Command, MissionItem
 from sitl.autopilot.modes import Mode
@@ -54,6 +55,7 @@ from sitl.environment.wind import SteadyWind
 from sitl.geodesy import LocalFrame
 from sitl.model.state import Controls
 from sitl.profile.aircraft import AircraftProfile, load_aircraft
+from sitl.sensors import SensorSuiteConfig, load_sensor_config
 from sitl.sim.faults import ScheduledFault
 from sitl.sim.openloop import SimulateRequest, initial_condition
 from sitl.sim.simulation import SITL_DT_S, SimulationConfig
@@ -109,6 +111,7 @@ class BuiltinRequest:
     field_elevation_m: float = HOME_ELEVATION_M
     summary_path: str | None = None
     progress: bool | None = None  # None: live line on a terminal, plain lines otherwise
+    sensors: SensorSuiteConfig | None = None  # None: the default sensors (sitl.sensors)
 
 
 @dataclass(frozen=True)
@@ -203,6 +206,7 @@ def build_start(request: BuiltinRequest, params: AutopilotParams) -> Start:
         steady_wind=request.wind,
         turbulence=request.turbulence,
         faults=request.faults,
+        sensors=request.sensors if request.sensors is not None else SensorSuiteConfig(),
         seed=request.seed,
     )
     if mission is not None:
@@ -292,6 +296,7 @@ def _run(
     mission = request.mission
     items = mission.items if mission is not None else ()
     watch = CompletionWatch(items) if mission is not None else None
+    landing = LandingWatch()
     duration = request.duration_s
     if duration is None and mission is not None:
         duration = DEFAULT_MISSION_DURATION_S
@@ -309,6 +314,7 @@ def _run(
                     going = loop.step()
                 else:  # (to the next update, check or end: each is met exactly)
                     going = loop.step_update(int(min(n_steps, next_check) - loop.steps))
+                landing.check(loop)
                 if not going:
                     break
                 for service in services:
@@ -335,6 +341,7 @@ def _run(
         start="runway" if start.runway else "air",
         seed=request.seed,
         settings=_settings(request),
+        landing=landing.figures,
     )
     console.print(summary_table(report))
     if request.summary_path is not None:
@@ -415,6 +422,7 @@ def request_from_args(args: argparse.Namespace) -> BuiltinRequest:
         else args.field_elevation,
         summary_path=args.summary,
         progress=True if args.progress else None,
+        sensors=load_sensor_config(args.sensor_config) if args.sensor_config else None,
     )
 
 

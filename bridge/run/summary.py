@@ -35,6 +35,7 @@ from enum import Enum
 from pathlib import Path
 from typing import Any
 
+from sitl.autopilot.flight.landing import LandingFigures
 from sitl.autopilot.flight.loop import FlightLoop
 from sitl.autopilot.flight.summary import FlightSummary
 from sitl.autopilot.mission.executor import (
@@ -216,6 +217,12 @@ class FlightReport:
     end_state: str | None
     error: str | None
     events: tuple[EventLine, ...] = field(default=())
+    # the landing (sitl.autopilot.flight.landing; None without a NAV_LAND flown)
+    touchdown_sink_mps: float | None = None
+    touchdown_along_m: float | None = None
+    touchdown_cross_m: float | None = None
+    touchdown_offset_m: float | None = None
+    stopped_within_m: float | None = None
     settings: Mapping[str, Any] = field(default_factory=dict)
 
     def to_json(self) -> dict[str, Any]:
@@ -270,6 +277,7 @@ def flight_report(
     start: str,
     seed: int,
     settings: Mapping[str, Any] | None = None,
+    landing: LandingFigures | None = None,
 ) -> FlightReport:
     """The FlightReport of a finished loop (see the module docstring)."""
     summary: FlightSummary = loop.summary()
@@ -327,4 +335,5 @@ def flight_report(
         error=loop.error,
         events=tuple(events),
         settings=dict(settings or {}),
+        **asdict(landing or LandingFigures()),
     )

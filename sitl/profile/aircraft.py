@@ -27,7 +27,7 @@ from sitl.profile.schema import AircraftProfileError, ScalarSection
 from sitl.profile.schema import number as _number
 
 __all__ = ["AircraftProfile", "AircraftProfileError", "ModelOptions", "list_aircraft",
-           "load_aircraft", "parse_profile"]  # fmt: skip
+           "load_aircraft", "parse_profile", "read_profile_document"]  # fmt: skip
 
 PROFILE_DIR = Path(__file__).with_name("data")
 
@@ -245,8 +245,12 @@ def list_aircraft() -> list[str]:
     return sorted(p.stem for p in PROFILE_DIR.glob("*.toml"))
 
 
-def load_aircraft(name_or_path: str | Path) -> AircraftProfile:
-    """Load a shipped profile by name (e.g. "c172") or any profile file by path."""
+def read_profile_document(name_or_path: str | Path) -> tuple[str, dict[str, Any]]:
+    """A shipped profile's (by name) or any profile file's (by path) parsed TOML.
+
+    Returns the file's name (for errors) and the document; AircraftProfileError if
+    there is no such profile or it is not TOML.
+    """
     path = Path(name_or_path)
     if path.suffix != ".toml":
         path = PROFILE_DIR / f"{name_or_path}.toml"
@@ -257,4 +261,10 @@ def load_aircraft(name_or_path: str | Path) -> AircraftProfile:
         document = tomllib.loads(path.read_text(encoding="utf-8"))
     except (OSError, tomllib.TOMLDecodeError) as error:
         raise AircraftProfileError(f"{path.name}: {error}") from error
-    return parse_profile(path.name, document)
+    return path.name, document
+
+
+def load_aircraft(name_or_path: str | Path) -> AircraftProfile:
+    """Load a shipped profile by name (e.g. "c172") or any profile file by path."""
+    origin, document = read_profile_document(name_or_path)
+    return parse_profile(origin, document)

@@ -1,0 +1,102 @@
+"""``sitl batch --ray``: the same cases as Ray tasks, on an embedded Ray or a cluster.
+
+``--ray`` alone starts an embedded local Ray (``ray.init(num_cpus=workers)``) and
+stops it at the end; ``--ray auto`` joins the cluster this machine belongs to and
+``--ray ray://HOST:10001`` one through the Ray client (the cluster's Python
+environment needs sitl-bridge installed: README, "Batches on a Ray cluster"). Ray
+is the optional extra ``sitl-bridge[ray]``; without it ``RayMissingError`` says how to
+install it (exit status 2).
+
+Each case is one task running ``bridge.batch.flight.fly_case``, which never raises
+for a simulator exception (that is an ``error`` result). Ray reuses its worker
+processes, so the kernels load once per worker, as in the local pool. A task whose
+worker dies is retried once by Ray (``max_retries=1``); lost again, it is an
+``error`` result naming Ray's error. Results stream back as they finish
+(``ray.wait``, one at a time); on Ctrl-C or fail-fast the pending tasks are cancelled.
+"""
+
+import contextlib
+from collections.abc import Iterator, Mapping, Sequence
+from typing import Any
+
+from bridge.batch.flight import ERROR, fly_case
+from bridge.batch.pool import CaseFlyer
+
+INSTALL_HINT = "Ray is not installed: pip install 'sitl-bridge[ray]' (or pip install ray)"
+RETRIES = 1  # a task whose worker died is run once more
+EMBEDDED = "local"  # --ray without an address
+
+
+class RayMissingError(RuntimeError):
+    """``--ray`` without Ray installed (exit status 2, with the install hint)."""
+
+
+def _lost(case: Mapping[str, Any], error: BaseException) -> dict[str, Any]:
+    return {
+        "name": case["name"],
+        "suite": case["suite"],
+        "settings": dict(case["settings"]),
+        "swept": dict(case.get("swept", {})),
+        "status": ERROR,
+        "failures": [],
+        "summary": None,
+        "error": f"Ray task failed after {RETRIES} retry: {type(error).__name__}: {error}",
+        "wall_s": None,
+        "cpu_s": None,
+    }
+
+
+class RayRunner:
+    """Cases as Ray tasks (module docstring); use as a context manager."""
+
+    def __init__(self, address: str, workers: int, fly: CaseFlyer = fly_case) -> None:
+        """Connect to (or start) Ray: ``address`` "local", "auto" or "ray://HOST:PORT"."""
+        try:
+            import ray
+        except ImportError as error:
+            raise RayMissingError(INSTALL_HINT) from error
+        self._ray = ray
+        self._started = not ray.is_initialized()
+        if self._started:
+            if address == EMBEDDED:
+                ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
+            else:
+                ray.init(address=address, log_to_driver=False)
+        self._remote = ray.remote(max_retries=RETRIES, num_cpus=1)(fly)
+        self._pending: list[Any] = []
+
+    def __enter__(self) -> "RayRunner":
+        """The runner."""
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        """Cancel what is pending; stop Ray if this runner started it."""
+        self.close()
+
+    def results(
+        self, cases: Sequence[Mapping[str, Any]]
+    ) -> Iterator[tuple[int, dict[str, Any] | None]]:
+        """Fly ``cases`` as tasks; yield (index, result line) as each finishes."""
+        ray = self._ray
+        index_of = {self._remote.remote(dict(case)): i for i, case in enumerate(cases)}
+        self._pending = list(index_of)
+        while self._pending:
+            ready, self._pending = ray.wait(self._pending, num_returns=1)
+            for ref in ready:
+                index = index_of.pop(ref)
+                try:
+                    line = ray.get(ref)
+                except (ray.exceptions.RayError, OSError) as error:
+                    line = _lost(cases[index], error)
+                yield index, line
+
+    def close(self) -> None:
+        """Cancel pending tasks (force: kill their workers); shut down an embedded Ray."""
+        ray = self._ray
+        for ref in self._pending:
+            with contextlib.suppress(Exception):  # (already finished or gone)
+                ray.cancel(ref, force=True)
+        self._pending = []
+        if self._started and ray.is_initialized():
+            ray.shutdown()
+            self._started = False
