@@ -6,6 +6,10 @@ and every other folder (tests/sitl/..., tests/bridge/..., laid out as the packag
 the module each file tests) is ``unit``. A layer marker written on a test or a module
 (``pytestmark``) wins over the folder's, for the few tests of a module that need
 processes, JSBSim or the compiled kernels. ``pytest -m unit`` runs the fast layer.
+
+One marker is not a layer: ``ray`` (pyproject's markers) marks the tests that start a
+real embedded Ray (tests/process/test_batch_ray.py, in the process layer):
+``pytest -m "not ray"`` leaves them out. A test marked ``ray`` is never ``unit``.
 """
 
 from pathlib import Path
@@ -14,6 +18,7 @@ import pytest
 
 TESTS = Path(__file__).parent
 LAYERS = ("unit", "reference", "process", "build")
+RAY = "ray"  # a marker beside the layers: the tests that start a real Ray
 FOLDER_LAYERS = {
     "reference": "reference",
     "missions": "reference",
@@ -28,7 +33,10 @@ def layer_of(item: pytest.Item) -> str:
         if item.get_closest_marker(layer) is not None:
             return layer
     folder = item.path.relative_to(TESTS).parts[0]
-    return FOLDER_LAYERS.get(folder, "unit")
+    layer = FOLDER_LAYERS.get(folder, "unit")
+    if layer == "unit" and item.get_closest_marker(RAY) is not None:
+        return "process"
+    return layer
 
 
 @pytest.hookimpl(tryfirst=True)  # before -m selects by marker

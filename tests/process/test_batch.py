@@ -16,7 +16,6 @@ import time
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
-import pytest
 import xmlschema
 from batch_flyers import LOST_EXIT_CODE, die_on_lost
 
@@ -105,7 +104,8 @@ def test_a_bad_suite_is_exit_status_2_with_its_field_named(tmp_path):
 
 
 def test_ctrl_c_keeps_the_finished_cases_and_resume_flies_the_rest(tmp_path):
-    text = f'[defaults]\nmission = "{MISSION}"\nduration_s = 150.0\n[matrix]\nseed = {list(range(8))}\n'
+    seeds = list(range(8))
+    text = f'[defaults]\nmission = "{MISSION}"\nduration_s = 150.0\n[matrix]\nseed = {seeds}\n'
     out = tmp_path / "out"
     batch = subprocess.Popen(
         [*SITL, "batch", str(suite_file(tmp_path, text)), "--workers", "1", "--out", str(out)],

@@ -58,7 +58,7 @@ def test_a_line_cut_by_a_kill_is_skipped_and_dropped_on_resume(tmp_path):
     writer.close()
     assert read_results(path) == [RESULTS[0], RESULTS[2]]
     path.write_text("{}\n" + json.dumps(RESULTS[0]) + "\n")
-    with pytest.raises(ValueError, match="results.jsonl:1: not a result line"):
+    with pytest.raises(ValueError, match=r"results\.jsonl:1: not a result line"):
         read_results(path)
 
 
