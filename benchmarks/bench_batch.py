@@ -84,8 +84,11 @@ def batch(cases: list[Case], out: Path, workers: int, ray: str | None = None) ->
         out=open(os.devnull, "w"),  # noqa: SIM115  (the table is not measured)
     )
     wall = time.perf_counter() - start
-    if outcome.exit_status != 0:
-        sys.exit(f"batch in {out} did not pass: exit {outcome.exit_status}")
+    if outcome.exit_status not in (0, 1) or len(outcome.results) != len(cases):
+        sys.exit(f"batch in {out}: exit {outcome.exit_status}")
+    for line in outcome.results:  # (the figures are the benchmark's, not the expectations)
+        if line["status"] == "error":
+            sys.exit(f"{line['name']}: {line['error']}")
     return wall, outcome.results
 
 
@@ -159,6 +162,8 @@ def main() -> None:
         same = same and all(deterministic(ln["summary"]) == by_pool[ln["name"]] for ln in lines_ray)
     print(f"identical summaries (pool 1 and 2 workers, pool 64, Ray, sitl fly x {len(flown)}):"
           f" {'yes' if same else 'NO'}")  # fmt: skip
+    failed = [ln["name"] for ln in lines_pool if ln["status"] != "passed"]
+    print(f"cases not completed (outcome != completed): {len(failed)} {failed[:4]}")
     if not same:
         sys.exit(1)
 

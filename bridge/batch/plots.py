@@ -124,7 +124,8 @@ def plot_touchdowns(results: Sequence[Mapping[str, Any]], path: Path) -> bool:
 def plot_sweep(results: Sequence[Mapping[str, Any]], path: Path) -> bool:
     """sweep.png (module docstring); False without a swept profile parameter."""
     keys = design_keys(results)
-    figures = [f for f in BOUNDS if figure_values(results, f)]
+    swept = [line for line in results if any(k in line.get("swept", {}) for k in keys)]
+    figures = [f for f in BOUNDS if figure_values(swept, f)]
     if not keys or not figures:
         return False
     fig, axes = plt.subplots(

@@ -10,9 +10,11 @@ processes' sentinels together: a worker that dies (killed, out of memory, a cras
 native code) is replaced, and its case flown again once; lost a second time it is an
 ``error`` result, never dropped.
 
-Workers ignore SIGINT between flights (a flight stopped by Ctrl-C returns no result,
-bridge.batch.flight); ``close`` kills them (SIGKILL: they hold no files, the batch
-writes every result) and joins them, on every exit path of the batch. A worker whose
+Workers ignore SIGINT between flights; a flight stopped by a signal returns no result
+(bridge.batch.flight): on Ctrl-C the batch is stopping anyway, and a worker stopped by
+a signal of its own flies the case again, then reports it as an error. ``close`` kills
+the workers (SIGKILL: they hold no files, the batch writes every result) and joins
+them, on every exit path of the batch. A worker whose
 batch is gone sees its pipe closed and exits.
 """
 
@@ -44,8 +46,10 @@ def _worker(conn: multiprocessing.connection.Connection, fly: CaseFlyer) -> None
         conn.send(fly(task))
 
 
-def lost_result(case: Mapping[str, Any], exitcode: int | None) -> dict[str, Any]:
-    """The result line of a case whose worker died every time it was flown."""
+def lost_result(
+    case: Mapping[str, Any], exitcode: int | None, how: str = "worker lost"
+) -> dict[str, Any]:
+    """The result line of a case whose worker died (or was stopped) every time it flew it."""
     return {
         "name": case["name"],
         "suite": case["suite"],
@@ -54,7 +58,7 @@ def lost_result(case: Mapping[str, Any], exitcode: int | None) -> dict[str, Any]
         "status": ERROR,
         "failures": [],
         "summary": None,
-        "error": f"worker lost {ATTEMPTS} times (last exit code {exitcode})",
+        "error": f"{how} {ATTEMPTS} times (last exit code {exitcode})",
         "wall_s": None,
         "cpu_s": None,
     }
@@ -91,7 +95,7 @@ class LocalPool:
     def results(
         self, cases: Sequence[Mapping[str, Any]]
     ) -> Iterator[tuple[int, dict[str, Any] | None]]:
-        """Fly ``cases``; yield (index, result line) as each finishes (None: stopped)."""
+        """Fly ``cases``; yield (index, result line) as each finishes."""
         queue = deque(range(len(cases)))
         attempts = [0] * len(cases)
         holding: dict[int, int] = {}  # worker slot -> case index
@@ -119,6 +123,11 @@ class LocalPool:
                         continue  # dying: its sentinel says so next
                     index = holding.pop(slot)
                     idle.append(slot)
+                    if line is None:  # a signal stopped the flight in the worker
+                        if attempts[index] < ATTEMPTS:
+                            queue.appendleft(index)
+                            continue
+                        line = lost_result(cases[index], None, "stopped by a signal")
                     yield index, line
                     continue
                 index = holding.pop(slot)

@@ -88,6 +88,8 @@ class RayRunner:
                     line = ray.get(ref)
                 except (ray.exceptions.RayError, OSError) as error:
                     line = _lost(cases[index], error)
+                if line is None:  # a signal stopped the flight on its node
+                    line = _lost(cases[index], InterruptedError("stopped by a signal"))
                 yield index, line
 
     def close(self) -> None:

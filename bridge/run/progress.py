@@ -199,6 +199,14 @@ def summary_table(report: FlightReport) -> Table:
         f"{_number(report.airspeed_error_rms_mps, 'm/s')}",
     )
     notable = [e for e in report.events if e.kind not in ("started",)]
+    if report.touchdown_sink_mps is not None:
+        within = report.stopped_within_m
+        table.add_row(
+            "landing",
+            f"touchdown at {report.touchdown_sink_mps:.2f} m/s sink,"
+            f" {report.touchdown_offset_m or 0.0:.0f} m from the NAV_LAND point"
+            + ("" if within is None else f"; stopped {within:.0f} m from it"),
+        )
     table.add_row("events", f"{len(report.events)} ({len(notable)} besides items started)")
     for event in notable[:MAX_TABLE_EVENTS]:
         table.add_row("", Text(f"{event.time_s:7.1f} s  {event.message}"))
