@@ -58,6 +58,7 @@ TARGET_SPEEDUP_2 = 1.8  # flights/min with 2 workers over 1 (efficiency 0.9 on 2
 TARGET_PER_FLIGHT = 0.05  # the pool's per-flight cost within 5% of sitl fly's
 TARGET_RAY_OVERHEAD = 0.10  # Ray's batch wall time over the pool's, less one
 SECONDS_PER_MINUTE = 60.0
+EXIT_TIMEOUT = 3  # sitl fly: --duration before the mission's end (a case may time out)
 
 
 def fly(case: Case, summary: Path) -> dict[str, Any]:
@@ -68,10 +69,13 @@ def fly(case: Case, summary: Path) -> dict[str, Any]:
     if s["turbulence"] != "none":
         command += ["--turbulence", s["turbulence"]]
     command += ["--speed", "max", "--no-mavlink", "--summary", str(summary)]
+    start = time.perf_counter()
     done = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, check=False)
-    if done.returncode != 0:
+    process_s = time.perf_counter() - start
+    if done.returncode not in (0, EXIT_TIMEOUT):
         sys.exit(f"{' '.join(command)}: exit {done.returncode}\n{done.stderr}")
     data: dict[str, Any] = json.loads(summary.read_text())
+    data["_process_s"] = process_s
     return data
 
 
@@ -134,16 +138,27 @@ def main() -> None:
     rate_2 = SMALL * SECONDS_PER_MINUTE / wall_2
     fly_wall = median([s["wall_time_s"] for s in flown.values()])
     fly_cpu = median([s["cpu_time_s"] for s in flown.values()])
+    fly_process = median([s["_process_s"] for s in flown.values()])
     names = list(flown)
-    pool_wall = median([ln["wall_s"] for ln in lines_1 if ln["name"] in names])
-    pool_cpu = median([ln["cpu_s"] for ln in lines_1 if ln["name"] in names])
+    mine = [ln for ln in lines_1 if ln["name"] in names]
+    in_pool_wall = median([ln["summary"]["wall_time_s"] for ln in mine])
+    in_pool_cpu = median([ln["summary"]["cpu_time_s"] for ln in mine])
+    case_wall = median([ln["wall_s"] for ln in mine])
+    case_cpu = median([ln["cpu_s"] for ln in mine])
+    all_in = wall_1 / SMALL  # the whole 1-worker batch per flight: start, results, all
     print(f"load average before {load0[0]:.2f} {load0[1]:.2f}, after {load1[0]:.2f} {load1[1]:.2f}"
           f" ({os.cpu_count()} CPUs)")  # fmt: skip
-    print(f"sitl fly --no-mavlink: {len(flown)} flights, median {fly_wall:.3f} s wall,"
-          f" {fly_cpu:.3f} s CPU per flight")  # fmt: skip
-    print(f"pool, 1 worker: {rate_1:.1f} flights/min; per flight {pool_wall:.3f} s wall"
-          f" ({pool_wall / fly_wall - 1:+.1%} of sitl fly), {pool_cpu:.3f} s CPU"
-          f" ({pool_cpu / fly_cpu - 1:+.1%})  target within {TARGET_PER_FLIGHT:.0%}")  # fmt: skip
+    print(f"sitl fly --no-mavlink, {len(flown)} flights (medians): the flight {fly_wall:.3f} s"
+          f" wall, {fly_cpu:.3f} s CPU; the whole process {fly_process:.3f} s")  # fmt: skip
+    print(f"pool, 1 worker, {SMALL} cases: {rate_1:.1f} flights/min;"
+          f" the batch per flight {all_in:.3f} s ({all_in / fly_wall - 1:+.1%} of sitl fly's"
+          f" flight, {all_in / fly_process - 1:+.1%} of its process)"
+          f"  target within {TARGET_PER_FLIGHT:.0%} of the flight")  # fmt: skip
+    print(f"  per case (medians): the flight {in_pool_wall:.3f} s wall"
+          f" ({in_pool_wall / fly_wall - 1:+.1%}), {in_pool_cpu:.3f} s CPU"
+          f" ({in_pool_cpu / fly_cpu - 1:+.1%}); with the case's setup and result"
+          f" {case_wall:.3f} s wall, {case_cpu:.3f} s CPU"
+          f" ({case_cpu / fly_cpu - 1:+.1%})")  # fmt: skip
     print(f"pool, 2 workers: {rate_2:.1f} flights/min: {rate_2 / rate_1:.2f}x of 1 worker,"
           f" efficiency {rate_2 / rate_1 / 2:.2f}  target >= {TARGET_SPEEDUP_2}x")  # fmt: skip
     print(f"pool, 2 workers, {len(cases)} cases: {wall_pool:.1f} s,"
