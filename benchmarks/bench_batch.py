@@ -7,13 +7,14 @@ and noisy: only ratios measured together mean anything):
 1. ``sitl fly --no-mavlink --speed max`` of the first ``--fly-cases`` cases, one
    process each: the reference per-flight cost (the flight's own wall and CPU time
    from its summary, without the process start).
-2. The local pool with 1 worker and with 2 on the first 16 cases: flights per minute
+2. The local pool with 1 worker and with 2 on the 64 cases: flights per minute
    of the whole batch (workers' start included) and the parallel efficiency
    (target: 2 workers >= ``TARGET_SPEEDUP_2`` x 1 worker); the per-flight cost in the
    pool (each case's wall and CPU time) against ``sitl fly``'s (target: within
    ``TARGET_PER_FLIGHT`` of it: no import or kernel load per case).
-3. The pool and an embedded Ray (``ray.init`` included, and without it) on all 64
-   cases with 2 workers (target: Ray overhead <= ``TARGET_RAY_OVERHEAD``).
+3. The pool and an embedded Ray (``ray.init`` included, and without it) on the 64
+   cases with 2 workers, both from cold workers (each starts its processes, which load
+   the kernels) (target: Ray overhead <= ``TARGET_RAY_OVERHEAD``).
 4. Every case's summary (less its timings) compared: pool, Ray and ``sitl fly`` must
    be identical, bit for bit.
 
@@ -53,7 +54,7 @@ seed = {list(range(SEEDS))}
 [expect]
 outcome = "completed"
 """
-SMALL = SEEDS  # cases of the 1-vs-2-worker runs
+SMALL = SEEDS  # cases flown by sitl fly (by default)
 TARGET_SPEEDUP_2 = 1.8  # flights/min with 2 workers over 1 (efficiency 0.9 on 2 cores)
 TARGET_PER_FLIGHT = 0.05  # the pool's per-flight cost within 5% of sitl fly's
 TARGET_RAY_OVERHEAD = 0.10  # Ray's batch wall time over the pool's, less one
@@ -117,9 +118,9 @@ def main() -> None:
         flown = {
             c.name: fly(c, tmp / f"fly{i}.json") for i, c in enumerate(cases[: args.fly_cases])
         }
-        wall_1, lines_1 = batch(small, tmp / "pool1", 1)
-        wall_2, lines_2 = batch(small, tmp / "pool2", 2)
-        wall_pool, lines_pool = batch(cases, tmp / "pool64", 2)
+        wall_1, lines_1 = batch(cases, tmp / "pool1", 1)
+        wall_pool, lines_pool = batch(cases, tmp / "pool2", 2)
+        wall_2, lines_2 = wall_pool, lines_pool
         ray_walls: tuple[float, float] | None = None
         lines_ray: list = []
         if not args.no_ray:
@@ -128,14 +129,13 @@ def main() -> None:
             start = time.perf_counter()
             ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
             init_s = time.perf_counter() - start
-            batch(small[:2], tmp / "raywarm", 2, ray="local")  # workers started, kernels in
             wall_ray, lines_ray = batch(cases, tmp / "ray64", 2, ray="local")
             ray.shutdown()
             ray_walls = (wall_ray, init_s)
     load1 = os.getloadavg()
 
-    rate_1 = SMALL * SECONDS_PER_MINUTE / wall_1
-    rate_2 = SMALL * SECONDS_PER_MINUTE / wall_2
+    rate_1 = len(cases) * SECONDS_PER_MINUTE / wall_1
+    rate_2 = len(cases) * SECONDS_PER_MINUTE / wall_2
     fly_wall = median([s["wall_time_s"] for s in flown.values()])
     fly_cpu = median([s["cpu_time_s"] for s in flown.values()])
     fly_process = median([s["_process_s"] for s in flown.values()])
@@ -145,12 +145,12 @@ def main() -> None:
     in_pool_cpu = median([ln["summary"]["cpu_time_s"] for ln in mine])
     case_wall = median([ln["wall_s"] for ln in mine])
     case_cpu = median([ln["cpu_s"] for ln in mine])
-    all_in = wall_1 / SMALL  # the whole 1-worker batch per flight: start, results, all
+    all_in = wall_1 / len(cases)  # the whole 1-worker batch per flight: start, results, all
     print(f"load average before {load0[0]:.2f} {load0[1]:.2f}, after {load1[0]:.2f} {load1[1]:.2f}"
           f" ({os.cpu_count()} CPUs)")  # fmt: skip
     print(f"sitl fly --no-mavlink, {len(flown)} flights (medians): the flight {fly_wall:.3f} s"
           f" wall, {fly_cpu:.3f} s CPU; the whole process {fly_process:.3f} s")  # fmt: skip
-    print(f"pool, 1 worker, {SMALL} cases: {rate_1:.1f} flights/min;"
+    print(f"pool, 1 worker, {len(cases)} cases: {rate_1:.1f} flights/min;"
           f" the batch per flight {all_in:.3f} s ({all_in / fly_wall - 1:+.1%} of sitl fly's"
           f" flight, {all_in / fly_process - 1:+.1%} of its process)"
           f"  target within {TARGET_PER_FLIGHT:.0%} of the flight")  # fmt: skip
