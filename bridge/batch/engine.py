@@ -38,6 +38,7 @@ from bridge.run.stop import EXIT_INTERRUPTED
 EXIT_PASSED, EXIT_FAILED = 0, 1
 PLAIN_EVERY_S = 10.0  # without a terminal: a progress line at most this often [s]
 SECONDS_PER_MINUTE = 60.0
+LOG_WIDTH = 160  # columns of the printed table without a terminal
 
 
 class Backend(Protocol):
@@ -138,9 +139,13 @@ def run_batch(
 ) -> BatchOutcome:
     """Fly a batch (module docstring); ``fly`` replaces the case flyer (tests)."""
     console = Console(file=out, highlight=False, force_terminal=True if options.progress else None)
+    if not console.is_terminal:  # a CI log: the table's names uncut
+        console = Console(file=out, highlight=False, width=LOG_WIDTH)
     todo, skipped = select(cases, options)
     if skipped:
-        console.print(f"sitl batch: {skipped} cases already in {options.out_dir}: skipped")
+        console.print(
+            f"sitl batch: {skipped} cases already in {options.out_dir}: skipped", markup=False
+        )
     writer = ResultsWriter(options.out_dir, append=options.resume)
     flown, bad, interrupted = 0, 0, False
     live = options.progress if options.progress is not None else console.is_terminal
@@ -180,7 +185,8 @@ def run_batch(
                             )
                         if options.fail_fast and bad:
                             console.print(
-                                f"sitl batch: --fail-fast: {line['name']} {line['status']}"
+                                f"sitl batch: --fail-fast: {line['name']} {line['status']}",
+                                markup=False,
                             )
                             break
     except KeyboardInterrupt:
@@ -195,7 +201,8 @@ def run_batch(
     if options.plots and results:
         written = write_plots(results, options.out_dir)
         console.print(
-            f"sitl batch: plots {', '.join(p.name for p in written)} in {options.out_dir}"
+            f"sitl batch: plots {', '.join(p.name for p in written)} in {options.out_dir}",
+            markup=False,
         )
     console.print(f"sitl batch: results in {writer.path}, JUnit in {junit}", markup=False)
     n = counts(results)

@@ -11,6 +11,7 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
+from rich.markup import escape
 from rich.table import Table
 
 from bridge.batch.cases import AIRCRAFT_PREFIX, value_text
@@ -54,7 +55,7 @@ def _row(values: list[tuple[float, str]]) -> list[str]:
         f"{np.median(numbers):.3g}",
         f"{np.percentile(numbers, PERCENTILE):.3g}",
         f"{numbers.max():.3g}",
-        worst,
+        escape(worst),
     ]
 
 
@@ -66,11 +67,12 @@ def batch_table(results: Sequence[Mapping[str, Any]], title: str) -> Table:
         f" {n[ERROR]} errors"
     )
     groups = design_keys(results)
-    table.add_column("figure")
+    table.add_column("figure", no_wrap=True)
     for key in groups:
-        table.add_column(key.removeprefix(AIRCRAFT_PREFIX))
-    for column in ("cases", "min", "median", f"p{PERCENTILE:g}", "max", "worst case"):
-        table.add_column(column, justify="left" if column == "worst case" else "right")
+        table.add_column(key.removeprefix(AIRCRAFT_PREFIX), no_wrap=True)
+    for column in ("cases", "min", "median", f"p{PERCENTILE:g}", "max"):
+        table.add_column(column, justify="right", no_wrap=True)
+    table.add_column("worst case", overflow="fold")
     for figure in BOUNDS:
         if not figure_values(results, figure):
             continue
@@ -99,7 +101,7 @@ def batch_table(results: Sequence[Mapping[str, Any]], title: str) -> Table:
             "",
             "",
             "",
-            f"{line['name']}: {why}",
+            escape(f"{line['name']}: {why}"),
         )
     if len(bad) > MAX_LISTED:
         table.add_row("...", *([""] * (len(groups) + 6)))

@@ -80,6 +80,7 @@ def test_a_batch_writes_results_junit_table_and_plots(tmp_path):
     assert raised["status"] == "error" and "TrimError" in raised["error"]
     assert len({line["pid"] for line in lines.values()}) <= 2  # the workers were reused
     assert "5 cases, 3 passed, 1 failed, 1 errors" in done.stdout
+    assert "short[must-fail]: sim_time_s = 4 > 1.0" in done.stdout  # the table names it
     SCHEMA.validate(str(out / "junit.xml"))
     suite = ET.parse(out / "junit.xml").getroot().find("testsuite")
     assert suite is not None and suite.get("name") == "short"
