@@ -107,10 +107,11 @@ def _sigterm_as_interrupt() -> Iterator[None]:
         signal.signal(signal.SIGTERM, previous)
 
 
-def open_backend(options: BatchOptions, fly: CaseFlyer | None = None) -> Backend:
-    """The local pool, or Ray (RayMissingError without it)."""
+def open_backend(options: BatchOptions, cases: int, fly: CaseFlyer | None = None) -> Backend:
+    """The local pool (no more workers than ``cases``), or Ray (RayMissingError without it)."""
     if options.ray is None:
-        return LocalPool(options.workers, fly) if fly else LocalPool(options.workers)
+        workers = max(1, min(options.workers, cases))
+        return LocalPool(workers, fly) if fly else LocalPool(workers)
     from bridge.batch.ray_backend import RayRunner
 
     if fly is not None:
@@ -165,7 +166,7 @@ def run_batch(
         with _sigterm_as_interrupt(), progress:
             task = progress.add_task("cases", total=len(todo), passed=0, failed=0, rate=0.0)
             if todo:
-                with open_backend(options, fly) as backend:
+                with open_backend(options, len(todo), fly) as backend:
                     for _, line in backend.results([c.to_json() for c in todo]):
                         if line is None:
                             continue  # stopped by a signal: not a result

@@ -171,6 +171,23 @@ class TrackRecorder:
         """Nothing to release."""
 
 
+def error_line(case: Mapping[str, Any], error: str) -> dict[str, Any]:
+    """The result line of a case that gave no flight (its worker lost): an error."""
+    return {
+        "name": case["name"],
+        "suite": case["suite"],
+        "settings": dict(case["settings"]),
+        "swept": dict(case.get("swept", {})),
+        "base_dir": case.get("base_dir"),
+        "status": ERROR,
+        "failures": [],
+        "summary": None,
+        "error": error,
+        "wall_s": None,
+        "cpu_s": None,
+    }
+
+
 def fly_case(data: Mapping[str, Any]) -> dict[str, Any] | None:
     """Fly one case (``Case.to_json()``); its result line, or None if a signal stopped it."""
     case = Case.from_json(data)

@@ -26,7 +26,7 @@ from collections.abc import Callable, Iterator, Mapping, Sequence
 from multiprocessing.process import BaseProcess
 from typing import Any
 
-from bridge.batch.flight import ERROR, fly_case
+from bridge.batch.flight import error_line, fly_case
 
 CaseFlyer = Callable[[Mapping[str, Any]], dict[str, Any] | None]
 ATTEMPTS = 2  # a case whose worker died is flown once more, then reported as an error
@@ -44,24 +44,6 @@ def _worker(conn: multiprocessing.connection.Connection, fly: CaseFlyer) -> None
         if task is None:
             return
         conn.send(fly(task))
-
-
-def lost_result(
-    case: Mapping[str, Any], exitcode: int | None, how: str = "worker lost"
-) -> dict[str, Any]:
-    """The result line of a case whose worker died (or was stopped) every time it flew it."""
-    return {
-        "name": case["name"],
-        "suite": case["suite"],
-        "settings": dict(case["settings"]),
-        "swept": dict(case.get("swept", {})),
-        "status": ERROR,
-        "failures": [],
-        "summary": None,
-        "error": f"{how} {ATTEMPTS} times (last exit code {exitcode})",
-        "wall_s": None,
-        "cpu_s": None,
-    }
 
 
 class LocalPool:
@@ -127,7 +109,7 @@ class LocalPool:
                         if attempts[index] < ATTEMPTS:
                             queue.appendleft(index)
                             continue
-                        line = lost_result(cases[index], None, "stopped by a signal")
+                        line = error_line(cases[index], f"stopped by a signal {ATTEMPTS} times")
                     yield index, line
                     continue
                 index = holding.pop(slot)
@@ -138,7 +120,8 @@ class LocalPool:
                 if attempts[index] < ATTEMPTS:
                     queue.appendleft(index)
                 else:
-                    yield index, lost_result(cases[index], process.exitcode)
+                    error = f"worker lost {ATTEMPTS} times (last exit code {process.exitcode})"
+                    yield index, error_line(cases[index], error)
 
     def close(self) -> None:
         """Kill every worker and wait for it (safe to call twice)."""

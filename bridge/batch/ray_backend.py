@@ -19,7 +19,7 @@ import contextlib
 from collections.abc import Iterator, Mapping, Sequence
 from typing import Any
 
-from bridge.batch.flight import ERROR, fly_case
+from bridge.batch.flight import error_line, fly_case
 from bridge.batch.pool import CaseFlyer
 
 INSTALL_HINT = "Ray is not installed: pip install 'sitl-bridge[ray]' (or pip install ray)"
@@ -29,21 +29,6 @@ EMBEDDED = "local"  # --ray without an address
 
 class RayMissingError(RuntimeError):
     """``--ray`` without Ray installed (exit status 2, with the install hint)."""
-
-
-def _lost(case: Mapping[str, Any], error: BaseException) -> dict[str, Any]:
-    return {
-        "name": case["name"],
-        "suite": case["suite"],
-        "settings": dict(case["settings"]),
-        "swept": dict(case.get("swept", {})),
-        "status": ERROR,
-        "failures": [],
-        "summary": None,
-        "error": f"Ray task failed after {RETRIES} retry: {type(error).__name__}: {error}",
-        "wall_s": None,
-        "cpu_s": None,
-    }
 
 
 class RayRunner:
@@ -87,9 +72,10 @@ class RayRunner:
                 try:
                     line = ray.get(ref)
                 except (ray.exceptions.RayError, OSError) as error:
-                    line = _lost(cases[index], error)
+                    why = f"Ray task failed after {RETRIES} retry: {type(error).__name__}: {error}"
+                    line = error_line(cases[index], why)
                 if line is None:  # a signal stopped the flight on its node
-                    line = _lost(cases[index], InterruptedError("stopped by a signal"))
+                    line = error_line(cases[index], "stopped by a signal")
                 yield index, line
 
     def close(self) -> None:
