@@ -138,8 +138,8 @@ def test_ctrl_c_keeps_the_finished_cases_and_resume_flies_the_rest(tmp_path):
     assert sorted(names) == sorted(f"short[seed={i}]" for i in range(8))
 
 
-def test_a_worker_that_dies_is_replaced_and_its_case_reported_as_an_error(tmp_path):
-    text = SUITE.replace('name = "raises"', 'name = "lost"')
+def test_a_worker_that_dies_or_is_stopped_is_flown_again_then_reported_as_an_error(tmp_path):
+    text = SUITE.replace('name = "raises"', 'name = "lost"').replace("must-fail", "stopped")
     cases = [c for c in load_suite(suite_file(tmp_path, text)).cases if "seed=2" not in c.name]
     outcome = run_batch(
         cases, BatchOptions(out_dir=str(tmp_path / "o"), workers=2, plots=False), fly=die_on_lost
@@ -149,5 +149,7 @@ def test_a_worker_that_dies_is_replaced_and_its_case_reported_as_an_error(tmp_pa
     lost = by_name["short[lost]"]
     assert lost["status"] == "error"
     assert lost["error"] == f"worker lost 2 times (last exit code {LOST_EXIT_CODE})"
+    stopped = by_name["short[stopped]"]
+    assert stopped["status"] == "error" and stopped["error"] == "stopped by a signal 2 times"
     assert by_name["short[seed=0,wind=6@270]"]["status"] == "passed"
     assert os.getpid() not in {line.get("pid") for line in outcome.results}
