@@ -153,3 +153,17 @@ def test_a_worker_that_dies_or_is_stopped_is_flown_again_then_reported_as_an_err
     assert stopped["status"] == "error" and stopped["error"] == "stopped by a signal 2 times"
     assert by_name["short[seed=0,wind=6@270]"]["status"] == "passed"
     assert os.getpid() not in {line.get("pid") for line in outcome.results}
+
+
+def test_filter_and_fail_fast_choose_and_stop(tmp_path):
+    suite = str(suite_file(tmp_path))
+    chosen = sitl("batch", suite, "--filter", "seed=1", "--out", str(tmp_path / "f"), "--no-plots")
+    assert chosen.returncode == 0, chosen.stdout + chosen.stderr
+    assert [ln["name"] for ln in read_results(tmp_path / "f" / "results.jsonl")] == [
+        "short[seed=1,wind=6@270]"
+    ]
+    fast = sitl("batch", suite, "--workers", "1", "--fail-fast", "--out", str(tmp_path / "x"))
+    assert fast.returncode == 1
+    assert "--fail-fast: short[must-fail] failed" in fast.stdout
+    names = [ln["name"] for ln in read_results(tmp_path / "x" / "results.jsonl")]
+    assert names[-1] == "short[must-fail]" and "short[raises]" not in names
