@@ -62,8 +62,11 @@ SECONDS_PER_MINUTE = 60.0
 EXIT_TIMEOUT = 3  # sitl fly: --duration before the mission's end (a case may time out)
 
 
-def fly(case: Case, summary: Path) -> dict[str, Any]:
-    """``sitl fly`` of a case (its options as the batch reads them); the summary."""
+def fly(case: Case, summary: Path) -> tuple[dict[str, Any], float]:
+    """``sitl fly`` of a case (its options as the batch reads them).
+
+    Returns its summary and the wall time [s] of the whole process.
+    """
     s = case.settings
     command = [sys.executable, "-m", "bridge.cli", "fly", "--mission", s["mission"]]
     command += ["--seed", str(s["seed"]), "--wind", s["wind"], "--duration", str(s["duration_s"])]
@@ -76,8 +79,7 @@ def fly(case: Case, summary: Path) -> dict[str, Any]:
     if done.returncode not in (0, EXIT_TIMEOUT):
         sys.exit(f"{' '.join(command)}: exit {done.returncode}\n{done.stderr}")
     data: dict[str, Any] = json.loads(summary.read_text())
-    data["_process_s"] = process_s
-    return data
+    return data, process_s
 
 
 def batch(cases: list[Case], out: Path, workers: int, ray: str | None = None) -> tuple[float, list]:
@@ -115,9 +117,11 @@ def main() -> None:
         cases = list(load_suite(tmp / "bench.toml").cases)
         small = cases[:SMALL]
         batch(small[:2], tmp / "warm", 2)  # the kernels compiled (or loaded) once
-        flown = {
-            c.name: fly(c, tmp / f"fly{i}.json") for i, c in enumerate(cases[: args.fly_cases])
-        }
+        processes: list[float] = []
+        flown: dict[str, dict[str, Any]] = {}
+        for i, case in enumerate(cases[: args.fly_cases]):
+            flown[case.name], process_s = fly(case, tmp / f"fly{i}.json")
+            processes.append(process_s)
         wall_1, lines_1 = batch(cases, tmp / "pool1", 1)
         wall_pool, lines_pool = batch(cases, tmp / "pool2", 2)
         wall_2, lines_2 = wall_pool, lines_pool
@@ -138,27 +142,28 @@ def main() -> None:
     rate_2 = len(cases) * SECONDS_PER_MINUTE / wall_2
     fly_wall = median([s["wall_time_s"] for s in flown.values()])
     fly_cpu = median([s["cpu_time_s"] for s in flown.values()])
-    fly_process = median([s["_process_s"] for s in flown.values()])
-    names = list(flown)
-    mine = [ln for ln in lines_1 if ln["name"] in names]
+    fly_process = median(processes)
+    mine = [ln for ln in lines_1 if ln["name"] in flown]
     in_pool_wall = median([ln["summary"]["wall_time_s"] for ln in mine])
     in_pool_cpu = median([ln["summary"]["cpu_time_s"] for ln in mine])
-    case_wall = median([ln["wall_s"] for ln in mine])
-    case_cpu = median([ln["cpu_s"] for ln in mine])
-    all_in = wall_1 / len(cases)  # the whole 1-worker batch per flight: start, results, all
+    flights_1 = sum(ln["summary"]["wall_time_s"] for ln in lines_1)  # the flights alone
+    cases_1 = sum(ln["wall_s"] for ln in lines_1)  # with each case's setup and result
     print(f"load average before {load0[0]:.2f} {load0[1]:.2f}, after {load1[0]:.2f} {load1[1]:.2f}"
           f" ({os.cpu_count()} CPUs)")  # fmt: skip
     print(f"sitl fly --no-mavlink, {len(flown)} flights (medians): the flight {fly_wall:.3f} s"
           f" wall, {fly_cpu:.3f} s CPU; the whole process {fly_process:.3f} s")  # fmt: skip
-    print(f"pool, 1 worker, {len(cases)} cases: {rate_1:.1f} flights/min;"
-          f" the batch per flight {all_in:.3f} s ({all_in / fly_wall - 1:+.1%} of sitl fly's"
-          f" flight, {all_in / fly_process - 1:+.1%} of its process)"
-          f"  target within {TARGET_PER_FLIGHT:.0%} of the flight")  # fmt: skip
-    print(f"  per case (medians): the flight {in_pool_wall:.3f} s wall"
+    print(f"  the same flights in a pool worker: {in_pool_wall:.3f} s wall"
           f" ({in_pool_wall / fly_wall - 1:+.1%}), {in_pool_cpu:.3f} s CPU"
-          f" ({in_pool_cpu / fly_cpu - 1:+.1%}); with the case's setup and result"
-          f" {case_wall:.3f} s wall, {case_cpu:.3f} s CPU"
-          f" ({case_cpu / fly_cpu - 1:+.1%})")  # fmt: skip
+          f" ({in_pool_cpu / fly_cpu - 1:+.1%})")  # fmt: skip
+    print(f"pool, 1 worker, {len(cases)} cases: {rate_1:.1f} flights/min; the batch's wall"
+          f" {wall_1:.1f} s against its flights' {flights_1:.1f} s: per-flight cost"
+          f" {wall_1 / flights_1 - 1:+.1%} (the cases' setup and results"
+          f" {cases_1 / flights_1 - 1:+.1%}, the rest the worker's start and the driver)"
+          f"  target within {TARGET_PER_FLIGHT:.0%}")  # fmt: skip
+    cpu_1 = sum(ln["cpu_s"] for ln in lines_1)
+    cpu_2 = sum(ln["cpu_s"] for ln in lines_2)
+    print(f"  flights per CPU-minute of the workers: 1 worker {len(cases) * 60 / cpu_1:.1f},"
+          f" 2 workers {len(cases) * 60 / cpu_2:.1f} ({cpu_1 / cpu_2:.2f} of it)")  # fmt: skip
     print(f"pool, 2 workers: {rate_2:.1f} flights/min: {rate_2 / rate_1:.2f}x of 1 worker,"
           f" efficiency {rate_2 / rate_1 / 2:.2f}  target >= {TARGET_SPEEDUP_2}x")  # fmt: skip
     print(f"pool, 2 workers, {len(cases)} cases: {wall_pool:.1f} s,"
