@@ -130,8 +130,10 @@ def main() -> None:
         if not args.no_ray:
             import ray
 
+            from bridge.batch.ray_backend import start_embedded
+
             start = time.perf_counter()
-            ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+            start_embedded(2)  # as sitl batch --ray starts it
             init_s = time.perf_counter() - start
             wall_ray, lines_ray = batch(cases, tmp / "ray64", 2, ray="local")
             ray.shutdown()

@@ -16,6 +16,7 @@ worker dies is retried once by Ray (``max_retries=1``); lost again, it is an
 """
 
 import contextlib
+import os
 from collections.abc import Iterator, Mapping, Sequence
 from typing import Any
 
@@ -25,6 +26,24 @@ from bridge.batch.pool import CaseFlyer
 INSTALL_HINT = "Ray is not installed: pip install 'sitl-bridge[ray]' (or pip install ray)"
 RETRIES = 1  # a task whose worker died is run once more
 EMBEDDED = "local"  # --ray without an address
+WORKER_NICENESS_ENV = "RAY_worker_niceness"  # read by the raylet when it starts
+EMBEDDED_NICENESS = "0"
+
+
+def start_embedded(workers: int) -> None:
+    """``ray.init`` of an embedded local Ray with ``workers`` CPUs, its workers at niceness 0.
+
+    Ray starts its worker processes at niceness 15 (``RAY_worker_niceness``) so that they
+    never starve its own daemons; on a machine shared with other work that makes every
+    flight wait for the others' processes (on this 2-core machine under a load of 2.5,
+    64 cases took +50% of the local pool's time at 15, +2% at 0). The embedded Ray is
+    the user's batch, as the pool is: its workers run at the usual priority. A cluster's
+    own setting is left alone.
+    """
+    import ray
+
+    os.environ.setdefault(WORKER_NICENESS_ENV, EMBEDDED_NICENESS)
+    ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
 
 
 class RayMissingError(RuntimeError):
@@ -44,7 +63,7 @@ class RayRunner:
         self._started = not ray.is_initialized()
         if self._started:
             if address == EMBEDDED:
-                ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
+                start_embedded(workers)
             else:
                 ray.init(address=address, log_to_driver=False)
         self._remote = ray.remote(max_retries=RETRIES, num_cpus=1)(fly)
