@@ -213,21 +213,32 @@ class AutopilotParams:
 # the CG) and C_lr(alpha) the spiral converges and the bank holds less by itself; 2.4
 # brings the cross-track RMS of every golden suite and shipped mission below its figure
 # before (2.8 does better still in the air but lands the crosswind test at 2.07 m/s of
-# sink against its 2.0 bound; pitch and rudder gains scaled to the stronger elevator and
-# rudder flew worse, so they stay).
+# sink against its 2.0 bound).
+# Then a coordinate search over the other gains on the five golden missions
+# (tests/golden_missions, each figure against its value before issue 17): pitch_kp 1.6
+# (2.0) and pitch_kd 0.6 (0.5) for the elevator now ~27% stronger in the slipstream;
+# yaw_damper_kd 0.4 (1.0) for the stronger rudder; tecs_speed_time_constant_s 3.0 (5.0),
+# tecs_throttle_kp 0.0005 (0.003) and tecs_max_climb_rate_mps 3.8 (4.0) so the speed holds
+# in the full-throttle climbs. Measured, before issue 17 -> now: square-calm airspeed
+# error max 1.30 -> 1.11 m/s, RMS 0.48 -> 0.42 (1.68 and 0.60 with the old TECS gains);
+# cross-track max of the runway circuits 3.8-4.9 -> 2.1-3.9 m; every cross-track RMS
+# lower. Worse: the altitude RMS, +5-6% in the runway circuits and +7-13% in the squares,
+# all in the climbs, where the throttle is full: flown with these gains, the model before
+# issue 17 climbs the square's 50 m in 21.2 s and the new one in 24.8 s (physics; the
+# gains' own part is +3% in the squares, +0.4-1.2% in the circuits).
 C172_PARAMS = AutopilotParams(
     profile="c172",
     roll_kp=2.4,
     roll_ki=0.2,
     roll_kd=0.5,
     roll_integrator_max=0.2,
-    pitch_kp=2.0,
+    pitch_kp=1.6,
     pitch_ki=0.5,
-    pitch_kd=0.5,
+    pitch_kd=0.6,
     pitch_integrator_max=0.4,
     pitch_turn_ff=0.45,
     trim_elevator=0.022,
-    yaw_damper_kd=1.0,
+    yaw_damper_kd=0.4,
     rudder_aileron_ff=0.13,  # Cnda / Cndr with the travels: 0.0053*17.5 / (0.043*16)
     max_bank_rad=math.radians(40.0),
     pitch_max_rad=math.radians(15.0),
@@ -236,13 +247,13 @@ C172_PARAMS = AutopilotParams(
     throttle_max=1.0,
     trim_throttle=0.77,
     tecs_height_time_constant_s=ARDUPLANE_TECS_TIME_CONST_S,
-    tecs_speed_time_constant_s=ARDUPLANE_TECS_TIME_CONST_S,
-    tecs_max_climb_rate_mps=4.0,  # the c172's best climb at full throttle is ~3.7 m/s
+    tecs_speed_time_constant_s=3.0,  # (ArduPlane's 5 s: the speed sagged in full-throttle climbs)
+    tecs_max_climb_rate_mps=3.8,  # the c172's climb at full throttle, 50 m/s, 1950 m: 3.70 m/s
     tecs_max_sink_rate_mps=5.0,
     tecs_max_accel_mps2=1.0,
     tecs_speed_weight=ARDUPLANE_TECS_SPDWEIGHT,
     tecs_throttle_ff=0.007,  # 0.23 throttle above trim climbs ~3.3 m/s: 0.23 / (3.3 g)
-    tecs_throttle_kp=0.003,
+    tecs_throttle_kp=0.0005,
     tecs_throttle_ki=0.003,
     tecs_turn_throttle_ff=0.3,
     tecs_pitch_damping=0.5,
@@ -270,17 +281,22 @@ C172_PARAMS = AutopilotParams(
 BOOK_C172_PARAMS = replace(
     C172_PARAMS,
     profile="book-c172",
-    roll_kp=2.0,  # the c172's before issue 17 retuned it: the book's flight unchanged
+    # the c172's values before issue 17 retuned them: the book's flight unchanged
+    roll_kp=2.0,
     roll_kd=0.2,
     pitch_kp=4.0,
     pitch_ki=1.0,
+    pitch_kd=0.5,
     pitch_integrator_max=0.5,
     pitch_turn_ff=0.5,
     trim_elevator=0.0,
+    yaw_damper_kd=1.0,
     rudder_aileron_ff=0.0,  # the book's C_nda is 0: no adverse yaw
     max_bank_rad=math.radians(20.0),  # steeper turns lose height: lift grows with V^2 only
     tecs_max_climb_rate_mps=3.0,
     tecs_max_sink_rate_mps=4.0,
+    tecs_speed_time_constant_s=ARDUPLANE_TECS_TIME_CONST_S,
+    tecs_throttle_kp=0.003,
     cruise_airspeed_mps=44.0,
     max_airspeed_mps=60.0,
     loiter_radius_m=600.0,  # 44 m/s at 20 deg bank turns on a 542 m radius
