@@ -217,7 +217,7 @@ class AutopilotParams:
 # Then a coordinate search over the other gains on the five golden missions
 # (tests/golden_missions, each figure against its value before issue 17): pitch_kp 1.6
 # (2.0) and pitch_kd 0.6 (0.5) for the elevator now ~27% stronger in the slipstream;
-# yaw_damper_kd 0.4 (1.0) for the stronger rudder; tecs_speed_time_constant_s 3.0 (5.0),
+# yaw_damper_kd 0.6 (1.0) for the stronger rudder; tecs_speed_time_constant_s 3.0 (5.0),
 # tecs_throttle_kp 0.0005 (0.003) and tecs_max_climb_rate_mps 3.8 (4.0) so the speed holds
 # in the full-throttle climbs. Measured, before issue 17 -> now: square-calm airspeed
 # error max 1.30 -> 1.11 m/s, RMS 0.48 -> 0.42 (1.68 and 0.60 with the old TECS gains);
@@ -238,7 +238,7 @@ C172_PARAMS = AutopilotParams(
     pitch_integrator_max=0.4,
     pitch_turn_ff=0.45,
     trim_elevator=0.022,
-    yaw_damper_kd=0.4,
+    yaw_damper_kd=0.6,
     rudder_aileron_ff=0.13,  # Cnda / Cndr with the travels: 0.0053*17.5 / (0.043*16)
     max_bank_rad=math.radians(40.0),
     pitch_max_rad=math.radians(15.0),
