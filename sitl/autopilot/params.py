@@ -220,12 +220,14 @@ class AutopilotParams:
 # yaw_damper_kd 0.6 (1.0) for the stronger rudder; tecs_speed_time_constant_s 3.0 (5.0),
 # tecs_throttle_kp 0.0005 (0.003) and tecs_max_climb_rate_mps 3.8 (4.0) so the speed holds
 # in the full-throttle climbs. Measured, before issue 17 -> now: square-calm airspeed
-# error max 1.30 -> 1.11 m/s, RMS 0.48 -> 0.42 (1.68 and 0.60 with the old TECS gains);
-# cross-track max of the runway circuits 3.8-4.9 -> 2.1-3.9 m; every cross-track RMS
-# lower. Worse: the altitude RMS, +5-6% in the runway circuits and +7-13% in the squares,
-# all in the climbs, where the throttle is full: flown with these gains, the model before
-# issue 17 climbs the square's 50 m in 21.2 s and the new one in 24.8 s (physics; the
-# gains' own part is +3% in the squares, +0.4-1.2% in the circuits).
+# error max 1.30 -> 1.09 m/s, RMS 0.48 -> 0.41 (1.68 and 0.60 with the old pitch and TECS
+# gains); cross-track max of the runway circuits 3.8-4.9 -> 2.4-4.2 m; every cross-track
+# RMS lower. Worse: the altitude RMS, +4.6-6.0% in the runway circuits, +13% square-calm,
+# +7% square-wind, nearly all in the climbs, where the throttle is full: flown with these
+# gains, the model before issue 17 climbs the square's 50 m in 21.2 s, the new one in
+# 24.8 s (physics: 1.96 against 2.44 m/s 15-40 m below the target). The gains' own part,
+# from the old model flown with them: +2.6% square-calm, +3.7% square-wind, +0.4-1.2% in
+# the circuits (speed before height in the climbs and turns).
 C172_PARAMS = AutopilotParams(
     profile="c172",
     roll_kp=2.4,

@@ -30,7 +30,7 @@ def test_crosswind_takeoff_and_landing_stay_near_the_centreline(flight):
     liftoff = first_event(flight, "liftoff")
     roll = [row for row in flight.samples if row[0] <= liftoff.time_s]
     print(f"\nroll: max |offset| {max(abs(r[2]) for r in roll):.2f} m")
-    assert max(abs(r[2]) for r in roll) < 10.0  # measured 6.6 m: weathervaning as it lifts
+    assert max(abs(r[2]) for r in roll) < 10.0  # measured 3.4 m: weathervaning as it lifts
     touchdowns = landing_touchdowns(flight)
     assert "crash" not in {e.kind for e in flight.events}
     assert all("heavy" not in e.message for e in touchdowns)
@@ -39,6 +39,6 @@ def test_crosswind_takeoff_and_landing_stay_near_the_centreline(flight):
     rollout = [row for row in flight.samples if row[0] >= first.time_s]
     print(f"touchdown: {first.message}; {along:.0f} m past the threshold, {cross:+.2f} m off")
     print(f"rollout: max |offset| {max(abs(r[2]) for r in rollout):.2f} m")
-    assert first.numbers["sink_rate_mps"] < 2.0  # measured 1.46 m/s
-    assert abs(cross) < 10.0  # measured 1.1 m
-    assert max(abs(r[2]) for r in rollout) < 10.0  # measured 3.3 m
+    assert first.numbers["sink_rate_mps"] < 2.0  # measured 1.11 m/s
+    assert abs(cross) < 10.0  # measured 0.74 m
+    assert max(abs(r[2]) for r in rollout) < 10.0  # measured 1.64 m
