@@ -13,7 +13,8 @@ Both measured in this process, round by round alternately with and without the p
   peer (C when a compiler is found), wall and CPU time per step from PX4's connection
   to the end, with ``--web`` and the page open (the peer starts once the page is
   live), against none. The simulator, its server thread and the peer share one CPU
-  (``--unpinned``: not); chromium runs wherever the OS places it.
+  (``--unpinned``: not); chromium runs on the other CPUs (``--browser-anywhere``:
+  wherever the OS places it, the simulator's CPU included).
 
 The control: the main job beside a process that spins 30% of the time and no page
 (what any such neighbour costs on this machine). The server's thread and the frames'
@@ -35,6 +36,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -75,7 +77,25 @@ async def main():
 asyncio.run(main())
 """
 TARGET_RATIO = 0.95  # of the speed without the page
+CHROMIUM_DIR = "/usr/lib/chromium/"  # Debian's chromium: /usr/bin/chromium runs from here
 TIMING = frozenset({"wall_time_s", "cpu_time_s", "speedup"})
+
+
+def pin_browser(cpus: set[int]) -> None:
+    """Every thread of every chromium process onto ``cpus``.
+
+    Started with them, chromium inherits them, but its software WebGL (SwiftShader's
+    marl scheduler) pins one worker thread to each CPU of the machine itself, the
+    simulator's included: those threads are moved after each page load.
+    """
+    for pid in filter(str.isdigit, os.listdir("/proc")):
+        try:
+            if not os.readlink(f"/proc/{pid}/exe").startswith(CHROMIUM_DIR):
+                continue
+            for tid in os.listdir(f"/proc/{pid}/task"):
+                os.sched_setaffinity(int(tid), cpus)
+        except OSError:  # (gone meanwhile, or not ours)
+            continue
 
 
 class SharedWebService(WebService):
@@ -100,8 +120,8 @@ def main_job(server: WebServer | None) -> dict:
 class PeerStarter(io.TextIOBase):
     """The PX4 runner's output: opens the page (when asked) and then starts the peer."""
 
-    def __init__(self, peer: list[str], page: Any) -> None:
-        self.peer_command, self.page = peer, page
+    def __init__(self, peer: list[str], page: Any, pin: Callable[[], None] | None) -> None:
+        self.peer_command, self.page, self.pin = peer, page, pin
         self.port: int | None = None
         self.peer = None
         self.connected_at = self.connected_cpu = 0.0
@@ -115,6 +135,8 @@ class PeerStarter(io.TextIOBase):
             url = text.split("web page at ", 1)[1].split()[0]
             self.page.goto(url)
             self.page.wait_for_selector('#status[data-status="live"]', timeout=30_000)
+            if self.pin is not None:
+                self.pin()
             assert self.port is not None
             self.peer = _start(self.peer_command, self.port)
         if "PX4 connected" in text:
@@ -122,13 +144,15 @@ class PeerStarter(io.TextIOBase):
         return len(text)
 
 
-def lockstep(seconds: float, peer: list[str], page: Any) -> tuple[float, float]:
+def lockstep(
+    seconds: float, peer: list[str], page: Any, pin: Callable[[], None] | None = None
+) -> tuple[float, float]:
     """Wall and CPU [us] per lockstep step (with ``--web`` and ``page`` watching, or none)."""
     from bridge.px4.run import fly
 
     views = argparse.Namespace(web="127.0.0.1:0", web_controls=False, flightgear=None)
     request = replace(_request(seconds), views_args=views if page is not None else None)
-    out = PeerStarter(peer, page)
+    out = PeerStarter(peer, page, pin)
     fly(request, out)
     wall, cpu = time.perf_counter() - out.connected_at, time.process_time() - out.connected_cpu
     if out.peer is not None:
@@ -151,19 +175,34 @@ def main() -> None:
         " share one CPU, as bench_px4_link.py's one-core placement: across CPUs an idle"
         " CPU's wake-up dominates the lockstep, and a busy browser would seem to speed it up",
     )
+    parser.add_argument(
+        "--browser-anywhere",
+        action="store_true",
+        help="leave chromium where the OS places it; by default it runs on the CPUs the"
+        " simulator does not (a browser on the same machine, on its own core: what a"
+        " browser elsewhere is to the simulator, less the network)",
+    )
     args = parser.parse_args()
+    cpus = sorted(os.sched_getaffinity(0))
+    sim_cpu, browser_cpus = {cpus[0]}, set(cpus[1:]) or {cpus[0]}
     warm_up()
     main_job(None)  # (the kernels compiled or loaded)
+    if not args.browser_anywhere:  # (Playwright's driver and its chromium inherit it)
+        os.sched_setaffinity(0, browser_cpus)
     with tempfile.TemporaryDirectory() as tmp, sync_playwright() as playwright:
         peer, peer_kind = peer_command("c", Path(tmp))
         browser = open_browser(playwright, Path(tmp) / "profile")
         page = browser.new_page()
         errors = PageErrors(page)
-        if not args.unpinned:  # (chromium, started before, stays on every CPU)
-            os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
+        if not args.unpinned:
+            os.sched_setaffinity(0, sim_cpu)
+        elif not args.browser_anywhere:
+            os.sched_setaffinity(0, set(cpus))
         server = WebServer("127.0.0.1", 0, hello=hello()).start()
         page.goto(server.url)
         page.wait_for_selector('#status[data-status="live"]', timeout=30_000)
+        if not args.browser_anywhere:
+            pin_browser(browser_cpus)
         client = subprocess.Popen(
             [sys.executable, "-c", SOCKET_CLIENT, server.url], stdout=subprocess.PIPE, text=True
         )
@@ -183,6 +222,8 @@ def main() -> None:
                 if name == "with":
                     page.goto(server.url)
                     page.wait_for_selector('#status[data-status="live"]', timeout=30_000)
+                    if not args.browser_anywhere:
+                        pin_browser(browser_cpus)
                 sent = server.sent
                 summary = main_job(on)
                 if spinner is not None:
@@ -197,7 +238,8 @@ def main() -> None:
                 speed[name].append(summary["sim_time_s"] / summary["wall_time_s"])
                 cpu[name].append(summary["sim_time_s"] / summary["cpu_time_s"])
             for name, watching in (("without", None), ("with", page)):
-                step[name].append(lockstep(args.seconds, peer, watching))
+                pin = None if args.browser_anywhere else lambda: pin_browser(browser_cpus)
+                step[name].append(lockstep(args.seconds, peer, watching, pin))
             print(
                 f"round {k + 1}: main job {speed['with'][-1]:.0f}x / {speed['without'][-1]:.0f}x,"
                 f" lockstep {step['with'][-1][0]:.0f} / {step['without'][-1][0]:.0f} us per step",

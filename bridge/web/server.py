@@ -216,7 +216,9 @@ class WebServer:
         return web.FileResponse(index, headers={"Cache-Control": "no-store"})
 
     async def _websocket(self, request: web.Request) -> web.StreamResponse:
-        ws = web.WebSocketResponse(heartbeat=10.0, max_msg_size=MAX_COMMAND_BYTES)
+        # compress=False: aiohttp would deflate every frame for a browser that offers
+        # permessage-deflate (all do), in this process, for a few hundred bytes on loopback
+        ws = web.WebSocketResponse(heartbeat=10.0, max_msg_size=MAX_COMMAND_BYTES, compress=False)
         await ws.prepare(request)
         may_command = self.controls and _same_origin(request)
         client = _Client(ws)
