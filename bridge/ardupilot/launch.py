@@ -38,12 +38,10 @@ from bridge.ardupilot.link import INSTANCE_PORT_STEP, ArduPilotLink
 from bridge.ardupilot.mission_link import MissionDriver
 from bridge.ardupilot.parm import params_file
 from bridge.ardupilot.run import ArduPilotRequest, fly, request_from_args
-from bridge.run.builtin import DEFAULT_MISSION_DURATION_S, mission_heading_deg
 from bridge.run.child import ChildProcess
-from bridge.run.launched import Launched, Start, run_launched
+from bridge.run.launched import Launched, Start, run_launched, with_mission
 from bridge.run.summary import expected_items
 from sitl.autopilot.mission.executor import MissionItem
-from sitl.autopilot.mission.files import load_mission
 from sitl.geodesy import LocalFrame
 
 MAVLINK_BASE_PORT = 5760  # ArduPilot SITL's SERIAL0 (TCP), + 10 per instance
@@ -129,22 +127,7 @@ def launch_from_args(args: argparse.Namespace) -> int:
         raise ValueError(f"--ardupilot {binary}: not an executable file")
     args.speed = args.speed or "1"
     run = request_from_args(args)
-    items: tuple[MissionItem, ...] = ()
-    mission_path = None
-    if args.mission is not None:
-        mission_path = Path(args.mission)
-        mission = load_mission(mission_path)  # (MissionFileError: a named bad file)
-        items = tuple(mission.items)
-        home = mission.home or (run.lat_deg, run.lon_deg, run.field_elevation_m)
-        heading = mission_heading_deg(items, LocalFrame(*home))
-        run = replace(
-            run,
-            lat_deg=home[0],
-            lon_deg=home[1],
-            field_elevation_m=home[2],
-            heading_deg=run.heading_deg if heading is None else heading,
-            duration_s=run.duration_s or DEFAULT_MISSION_DURATION_S,
-        )
+    run, items, mission_path = with_mission(run, args.mission)
     speedup = run.speed if math.isfinite(run.speed) else MAX_SPEEDUP
     run = replace(run, speed=math.inf)  # ArduPilot paces (its --speedup)
     request = LaunchRequest(

@@ -162,16 +162,10 @@ def _serve(request: ArduPilotRequest, out: IO[str], stop: StopFlag, hooks: RunHo
 
 def _views(request: ArduPilotRequest, out: IO[str]) -> "RunViews | None":
     """The page and FlightGear output the arguments ask for (bridge.run.views)."""
-    if request.views_args is None:
-        return None
-    from bridge.run.views import RunViews
-    from sitl.geodesy import LocalFrame
+    from bridge.run.views import views_of
 
-    return RunViews.from_args(
-        request.views_args,
-        home=LocalFrame(request.lat_deg, request.lon_deg, request.field_elevation_m),
-        aircraft=request.aircraft,
-        heading_rad=math.radians(request.heading_deg),
+    return views_of(
+        request,
         loiter_radius_m=_loiter_radius_m(request.aircraft.name),
         source="ardupilot",
         say=lambda line: _say(out, line),

@@ -16,19 +16,11 @@ import os
 from pathlib import Path
 from typing import Any
 
+from bridge.cli.arguments import positive_int
+
 EXIT_USAGE = 2
 BATCH_FILE = "batch.json"  # in DIR: the suites of the batch, for --resume DIR alone
 DEFAULT_OUT = "batch-{name}"  # --out's default: in the current folder
-
-
-def _workers(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
-    return value
 
 
 def register(commands: Any) -> None:
@@ -42,7 +34,7 @@ def register(commands: Any) -> None:
     batch.add_argument("suites", nargs="*", metavar="SUITE.toml", help="suite files")
     batch.add_argument(
         "--workers",
-        type=_workers,
+        type=positive_int,
         default=os.cpu_count() or 1,
         metavar="N",
         help="worker processes (default: the CPU count); with --ray, the embedded Ray's CPUs",

@@ -25,6 +25,7 @@ import argparse
 import math
 from typing import Any
 
+from bridge.cli.arguments import positive_int
 from bridge.mavlink.link_policy import DEFAULT_MAX_PEERS, LOOPBACK, PEER_TIMEOUT_S
 from sitl.environment.wind import SteadyWind, parse_wind
 from sitl.sim.faults import ScheduledFault
@@ -90,17 +91,6 @@ def _sysid(text: str) -> int:
         raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
     if not 1 <= value <= MAX_SYSID:
         raise argparse.ArgumentTypeError(f"must be within 1..{MAX_SYSID}, got {value}")
-    return value
-
-
-def _max_peers(text: str) -> int:
-    """1 or more (argparse type)."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
     return value
 
 
@@ -181,7 +171,7 @@ def register(commands: Any) -> None:
     )
     fly.add_argument(
         "--max-peers",
-        type=_max_peers,
+        type=positive_int,
         metavar="N",
         help=f"peers that may join each link by talking (default {DEFAULT_MAX_PEERS}); silent"
         f" ones are forgotten after {PEER_TIMEOUT_S:g} s",

@@ -26,7 +26,6 @@ import math
 import os
 import sys
 import tempfile
-from dataclasses import replace
 from pathlib import Path
 
 from rich.console import Console
@@ -34,12 +33,10 @@ from rich.console import Console
 from bridge.px4.link import BASE_PORT, Px4Link
 from bridge.px4.mission_link import Px4MissionDriver
 from bridge.px4.run import FlyRequest, fly, request_from_args
-from bridge.run.builtin import DEFAULT_MISSION_DURATION_S, mission_heading_deg
 from bridge.run.child import ChildProcess
-from bridge.run.launched import Launched, Start, run_launched
+from bridge.run.launched import Launched, Start, run_launched, with_mission
 from bridge.run.summary import expected_items
 from sitl.autopilot.mission.executor import MissionItem
-from sitl.autopilot.mission.files import load_mission
 from sitl.geodesy import LocalFrame
 
 PARAMS_DIR = Path(__file__).resolve().parents[2] / "missions" / "px4"
@@ -101,22 +98,7 @@ def launch_from_args(args: argparse.Namespace) -> int:
     if args.port is not None and args.port != BASE_PORT + args.instance:
         raise ValueError("--px4 connects PX4 instance N to 4560 + N: use --instance, not --port")
     run = request_from_args(args)
-    items: tuple[MissionItem, ...] = ()
-    mission_path = None
-    if args.mission is not None:
-        mission_path = Path(args.mission)
-        mission = load_mission(mission_path)
-        items = tuple(mission.items)
-        home = mission.home or (run.lat_deg, run.lon_deg, run.field_elevation_m)
-        heading = mission_heading_deg(items, LocalFrame(*home))
-        run = replace(
-            run,
-            lat_deg=home[0],
-            lon_deg=home[1],
-            field_elevation_m=home[2],
-            heading_deg=run.heading_deg if heading is None else heading,
-            duration_s=run.duration_s or DEFAULT_MISSION_DURATION_S,
-        )
+    run, items, mission_path = with_mission(run, args.mission)
     params = params_file(run.aircraft.name)
     launched = Launched(
         name="PX4",

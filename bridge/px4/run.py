@@ -230,19 +230,10 @@ def _serve(request: FlyRequest, out: IO[str], stop: StopFlag, hooks: RunHooks | 
 
 def _views(request: FlyRequest, out: IO[str]) -> "RunViews | None":
     """The page and FlightGear output the arguments ask for (bridge.run.views)."""
-    if request.views_args is None:
-        return None
-    from bridge.run.views import RunViews
-    from sitl.geodesy import LocalFrame
+    from bridge.run.views import views_of
 
-    return RunViews.from_args(
-        request.views_args,
-        home=LocalFrame(request.lat_deg, request.lon_deg, request.field_elevation_m),
-        aircraft=request.aircraft,
-        heading_rad=math.radians(request.heading_deg),
-        loiter_radius_m=PX4_LOITER_RADIUS_M,
-        source="px4",
-        say=lambda line: _say(out, line),
+    return views_of(
+        request, loiter_radius_m=PX4_LOITER_RADIUS_M, source="px4", say=lambda line: _say(out, line)
     )
 
 

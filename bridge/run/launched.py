@@ -18,12 +18,13 @@ within REACH_TOLERANCE_M of it.
 import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any, Protocol, TypeVar
 
 from rich.console import Console
 
+from bridge.run.builtin import DEFAULT_MISSION_DURATION_S, mission_heading_deg
 from bridge.run.child import ChildProcess
 from bridge.run.hooks import RunHooks
 from bridge.run.progress import PLAIN_EVERY_S, summary_table
@@ -37,6 +38,7 @@ from bridge.run.summary import (
     expected_items,
 )
 from sitl.autopilot.mission.executor import Command, MissionItem
+from sitl.autopilot.mission.files import load_mission
 from sitl.geodesy import LocalFrame
 from sitl.sim.world import World
 
@@ -310,3 +312,36 @@ def _max_abs(values: Sequence[float]) -> float | None:
 
 def _rms(values: Sequence[float]) -> float | None:
     return math.sqrt(sum(v * v for v in values) / len(values)) if values else None
+
+
+RequestT = TypeVar("RequestT")
+
+
+def with_mission(
+    run: RequestT, mission: str | None
+) -> tuple[RequestT, tuple[MissionItem, ...], Path | None]:
+    """A launcher's run request started at ``mission``'s home, on its runway heading.
+
+    ``run`` is a link runner's request (a frozen dataclass with ``lat_deg``, ``lon_deg``,
+    ``field_elevation_m``, ``heading_deg`` and ``duration_s``): home from the mission
+    file where it has one, the heading of its first leg (bridge.run.builtin), the
+    built-in main job's duration when none is given. Returns the request, the mission's
+    items and its path (``()`` and None without a mission). MissionFileError: a bad file.
+    """
+    if mission is None:
+        return run, (), None
+    path = Path(mission)
+    loaded = load_mission(path)
+    items = tuple(loaded.items)
+    r: Any = run
+    home = loaded.home or (r.lat_deg, r.lon_deg, r.field_elevation_m)
+    heading = mission_heading_deg(items, LocalFrame(*home))
+    started = replace(
+        r,
+        lat_deg=home[0],
+        lon_deg=home[1],
+        field_elevation_m=home[2],
+        heading_deg=r.heading_deg if heading is None else heading,
+        duration_s=r.duration_s or DEFAULT_MISSION_DURATION_S,
+    )
+    return started, items, path

@@ -10,8 +10,9 @@ is not); ``close()`` stops them. The built-in runner has Services for both inste
 """
 
 import argparse
+import math
 from collections.abc import Callable
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Protocol
 
 from sitl.geodesy import LocalFrame
 from sitl.model.state import Controls
@@ -85,3 +86,48 @@ class RunViews:
             self.web.server.close()
         if self.flightgear is not None:
             self.flightgear.close()
+
+
+class LinkRequest(Protocol):
+    """What a link runner's request holds that its views need (PX4's, ArduPilot's)."""
+
+    @property
+    def views_args(self) -> argparse.Namespace | None:
+        """``--web`` and ``--flightgear`` as parsed; None: neither."""
+
+    @property
+    def aircraft(self) -> "AircraftProfile":
+        """The profile flown."""
+
+    @property
+    def lat_deg(self) -> float:
+        """Home's latitude [deg]."""
+
+    @property
+    def lon_deg(self) -> float:
+        """Home's longitude [deg]."""
+
+    @property
+    def field_elevation_m(self) -> float:
+        """Home's elevation [m above MSL]."""
+
+    @property
+    def heading_deg(self) -> float:
+        """The runway's (or the air start's) heading [deg from north]."""
+
+
+def views_of(
+    request: LinkRequest, *, loiter_radius_m: float, source: str, say: Callable[[str], object]
+) -> RunViews | None:
+    """The page and FlightGear output a link runner's request asks for (None: neither)."""
+    if request.views_args is None:
+        return None
+    return RunViews.from_args(
+        request.views_args,
+        home=LocalFrame(request.lat_deg, request.lon_deg, request.field_elevation_m),
+        aircraft=request.aircraft,
+        heading_rad=math.radians(request.heading_deg),
+        loiter_radius_m=loiter_radius_m,
+        source=source,
+        say=say,
+    )
