@@ -135,16 +135,15 @@ def _serve(request: ArduPilotRequest, out: IO[str], stop: StopFlag, hooks: RunHo
     world, controls = request.world()
     link = ArduPilotLink(request.host, request.port, request.takeover_s)
     _say(out, f"sitl: waiting for ArduPilot's servo packets on UDP {link.host}:{link.port}")
-    recorder = None
-    if request.record is not None:
-        from bridge.recording.recorder import TlogRecorder
+    from bridge.recording.recorder import open_link_recording
 
-        try:
-            recorder = TlogRecorder(request.record, world.config, extra={"autopilot": "ardupilot"})
-        except OSError as error:
-            link.close()
-            raise ValueError(f"--record {request.record}: {error.strerror or error}") from None
-        _say(out, f"sitl: recording to {request.record}")
+    try:
+        recorder = open_link_recording(
+            request.record, world.config, "ardupilot", lambda line: _say(out, line)
+        )
+    except ValueError:
+        link.close()
+        raise
     views = None
     try:
         views = _views(request, out)

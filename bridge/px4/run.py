@@ -195,16 +195,15 @@ def _serve(request: FlyRequest, out: IO[str], stop: StopFlag, hooks: RunHooks | 
         _say(out, f"sitl: listening for PX4 on {link.host}:{link.port}")
     if not request.air_start and request.field_elevation_m > HIGH_FIELD_M:
         _say(out, HIGH_FIELD_HINT.format(elevation=request.field_elevation_m))
-    recorder = None
-    if request.record is not None:
-        from bridge.recording.recorder import TlogRecorder
+    from bridge.recording.recorder import open_link_recording
 
-        try:
-            recorder = TlogRecorder(request.record, world.config, extra={"autopilot": "px4"})
-        except OSError as error:
-            link.close()
-            raise ValueError(f"--record {request.record}: {error.strerror or error}") from None
-        _say(out, f"sitl: recording to {request.record}")
+    try:
+        recorder = open_link_recording(
+            request.record, world.config, "px4", lambda line: _say(out, line)
+        )
+    except ValueError:
+        link.close()
+        raise
     ended = 0
     views = None
     try:

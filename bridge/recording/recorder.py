@@ -62,7 +62,7 @@ import math
 import re
 import struct
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
@@ -379,3 +379,21 @@ def injected_fault(event: Mapping[str, Any]) -> ScheduledFault | None:
     if event.get("kind") != "fault" or event.get("scheduled", True) or not event.get("name"):
         return None
     return ScheduledFault(str(event["name"]), float(event["t_s"]), tuple(event.get("value", ())))
+
+
+def open_link_recording(
+    path: str | None, config: WorldConfig, autopilot: str, say: Callable[[str], object]
+) -> "TlogRecorder | None":
+    """``--record`` of a link runner (PX4's, ArduPilot's): its recorder, None without one.
+
+    The config records ``autopilot`` by name; ``say`` tells where it records.
+    ValueError naming the path when the file cannot be created.
+    """
+    if path is None:
+        return None
+    try:
+        recorder = TlogRecorder(path, config, extra={"autopilot": autopilot})
+    except OSError as error:
+        raise ValueError(f"--record {path}: {error.strerror or error}") from None
+    say(f"sitl: recording to {path}")
+    return recorder
