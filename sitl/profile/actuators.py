@@ -33,7 +33,7 @@ import numpy as np
 
 from sitl.limits import clip_python as clip
 from sitl.model.state import Controls
-from sitl.profile.schema import AircraftProfileError
+from sitl.profile.schema import AircraftProfileError, array_section
 
 N_CHANNELS = 16  # HIL_ACTUATOR_CONTROLS.controls
 
@@ -102,20 +102,9 @@ class ActuatorMap:
     ) -> Self:
         """Parse ``[actuators]``; an empty table gives the PX4 1030 default."""
         where = f"{origin}: {section}"
-        if not isinstance(table, dict):
-            raise AircraftProfileError(f"{where}: expected a table")
-        unknown = set(table) - {"channels", "source"}
-        if unknown:
-            raise AircraftProfileError(f"{where}.{sorted(unknown)[0]}: unknown field")
-        if "channels" not in table:
+        raw = array_section(where, section, table, "channels", references, provenance)
+        if raw is None:
             return cls()
-        if "source" in table:
-            if table["source"] not in references:
-                raise AircraftProfileError(f"{where}.source: not in [sources]")
-            provenance[f"{section}.channels"] = table["source"]
-        raw = table["channels"]
-        if not isinstance(raw, list):
-            raise AircraftProfileError(f"{where}.channels: expected an array of tables")
         channels = []
         for k, entry in enumerate(raw):
             channels.append(_channel(f"{where}.channels[{k}]", entry))

@@ -74,6 +74,38 @@ def parse_number(where: str, entry: Any, dimension: str, references: set[str]) -
     return float(value) * units[entry["unit"]]
 
 
+def array_section(
+    where: str,
+    section: str,
+    table: Any,
+    key: str,
+    references: set[str],
+    provenance: dict[str, str],
+) -> list[Any] | None:
+    """The array of tables ``key`` of ``section`` (None: not given: the default).
+
+    ``where``: the section's place for errors (the file and the section).
+
+    The section may hold only ``key`` and a ``source`` (a name of ``[sources]``, recorded
+    in ``provenance`` as the array's). AircraftProfileError naming the field otherwise.
+    """
+    if not isinstance(table, dict):
+        raise AircraftProfileError(f"{where}: expected a table")
+    unknown = set(table) - {key, "source"}
+    if unknown:
+        raise AircraftProfileError(f"{where}.{sorted(unknown)[0]}: unknown field")
+    if key not in table:
+        return None
+    if "source" in table:
+        if table["source"] not in references:
+            raise AircraftProfileError(f"{where}.source: not in [sources]")
+        provenance[f"{section}.{key}"] = table["source"]
+    raw = table[key]
+    if not isinstance(raw, list):
+        raise AircraftProfileError(f"{where}.{key}: expected an array of tables")
+    return raw
+
+
 class ScalarSection:
     """Mixin for a profile section made of ``number`` fields (a frozen dataclass).
 

@@ -34,7 +34,7 @@ import numpy as np
 
 from sitl.model.state import Controls
 from sitl.profile.actuators import ActuatorFunction, ActuatorMap, Channel, ChannelMixer
-from sitl.profile.schema import AircraftProfileError
+from sitl.profile.schema import AircraftProfileError, array_section
 
 MAX_SERVOS = 32  # SERVO_32_ENABLE: ArduPilot's 72-byte servo packet
 PWM_MIN_US = 1100  # ArduPilot's default SERVOn_MIN, _TRIM, _MAX (SRV_Channel.cpp)
@@ -97,20 +97,9 @@ class ServoMap:
     ) -> Self:
         """Parse ``[servos]``; an empty table gives ArduPlane's default."""
         where = f"{origin}: {section}"
-        if not isinstance(table, dict):
-            raise AircraftProfileError(f"{where}: expected a table")
-        unknown = set(table) - {"outputs", "source"}
-        if unknown:
-            raise AircraftProfileError(f"{where}.{sorted(unknown)[0]}: unknown field")
-        if "outputs" not in table:
+        raw = array_section(where, section, table, "outputs", references, provenance)
+        if raw is None:
             return cls()
-        if "source" in table:
-            if table["source"] not in references:
-                raise AircraftProfileError(f"{where}.source: not in [sources]")
-            provenance[f"{section}.outputs"] = table["source"]
-        raw = table["outputs"]
-        if not isinstance(raw, list):
-            raise AircraftProfileError(f"{where}.outputs: expected an array of tables")
         value = cls(tuple(_servo(f"{where}.outputs[{k}]", entry) for k, entry in enumerate(raw)))
         value.validate(where)
         return value
