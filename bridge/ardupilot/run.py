@@ -25,7 +25,7 @@ Exit status 0, 1 crash, 130 a second Ctrl-C.
 import argparse
 import math
 import sys
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import IO, TYPE_CHECKING
 
 from bridge.ardupilot.codec import Origin, encode_reply
@@ -40,13 +40,15 @@ from bridge.px4.run import (
     STOP_CHECK_S,
     FlyRequest,
     build_world,
+    link_request_fields,
+    report_end,
     speed_factor,
 )
 from bridge.run.hooks import RunHooks
 from bridge.run.pacer import Pacer
 from bridge.run.stop import EXIT_INTERRUPTED, StopFlag, stop_on_signals
 from sitl.model.state import Controls
-from sitl.profile.aircraft import AircraftProfile, load_aircraft
+from sitl.profile.aircraft import AircraftProfile
 from sitl.profile.servos import ServoMixer
 from sitl.sim.simulation import CrashError, NonFiniteStateError
 from sitl.sim.world import World
@@ -255,47 +257,22 @@ def _loop(
                 break
     except (CrashError, NonFiniteStateError) as error:
         _say(out, f"sitl: error: {error}")
-        _report(world, controls, steps, out)
+        report_end(world, controls, steps, out)
         return EXIT_DEPARTED
     if stop:
         _say(out, f"sitl: {stop.name} at t = {world.time_s:.3f} s; run ended")
     elif simulation.time_s >= end_s:
         _say(out, f"sitl: duration reached at t = {world.time_s:.3f} s")
-    _report(world, controls, steps, out)
+    report_end(world, controls, steps, out)
     return 0
-
-
-def _report(world: World, controls: Controls, steps: int, out: IO[str]) -> None:
-    c = replace(controls)
-    _say(
-        out,
-        f"sitl: steps={steps} t_s={world.time_s:.3f} last controls aileron={c.aileron:.4f} "
-        f"elevator={c.elevator:.4f} rudder={c.rudder:.4f} throttle={c.throttle:.4f}",
-    )
 
 
 def request_from_args(args: argparse.Namespace) -> ArduPilotRequest:
     """The request of parsed ``sitl fly --autopilot ardupilot`` arguments (ValueError: bad one)."""
-    if args.instance < 0:
-        raise ValueError(f"--instance must be >= 0, got {args.instance}")
-    if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
-        raise ValueError(f"--duration must be > 0 s, got {args.duration}")
     return ArduPilotRequest(
-        aircraft=load_aircraft(args.aircraft),
-        host=args.bind,
+        **link_request_fields(args),
         port=args.port if args.port is not None else BASE_PORT + INSTANCE_PORT_STEP * args.instance,
-        air_start=args.air_start,
         speed=speed_factor(args.speed or "max"),
-        duration_s=args.duration,
-        seed=args.seed,
-        lat_deg=HOME_LAT_DEG if args.lat is None else args.lat,
-        lon_deg=HOME_LON_DEG if args.lon is None else args.lon,
-        heading_deg=HOME_HEADING_DEG if args.heading is None else args.heading,
-        field_elevation_m=HOME_ELEVATION_M
-        if args.field_elevation is None
-        else args.field_elevation,
-        record=getattr(args, "record", None),
-        views_args=args,
     )
 
 

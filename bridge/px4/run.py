@@ -21,7 +21,7 @@ import os
 import sys
 import time
 from dataclasses import dataclass, replace
-from typing import IO, TYPE_CHECKING
+from typing import IO, TYPE_CHECKING, Any
 
 from bridge.px4.hil_messages import (
     SensorLatch,
@@ -331,11 +331,11 @@ def _loop(
         if isinstance(why, Px4SendTimeoutError):
             _say(sys.stderr, f"sitl: warning: t = {world.time_s:.3f} s: {why}; disconnected")
         _say(out, f"sitl: PX4 disconnected at t = {world.time_s:.3f} s ({why}); run ended")
-        _report(world, controls, steps, out)
+        report_end(world, controls, steps, out)
         return 0
     except (CrashError, NonFiniteStateError) as error:
         _say(out, f"sitl: error: {error}")
-        _report(world, controls, steps, out)
+        report_end(world, controls, steps, out)
         return EXIT_DEPARTED
     if stop:
         _say(out, f"sitl: {stop.name} at t = {world.time_s:.3f} s; run ended")
@@ -343,7 +343,7 @@ def _loop(
         _say(out, f"sitl: duration reached at t = {world.time_s:.3f} s")
     else:
         _say(out, f"sitl: run ended by its launcher at t = {world.time_s:.3f} s")
-    _report(world, controls, steps, out)
+    report_end(world, controls, steps, out)
     return 0
 
 
@@ -406,7 +406,8 @@ class Lockstep:
         return False
 
 
-def _report(world: World, controls: Controls, steps: int, out: IO[str]) -> None:
+def report_end(world: World, controls: Controls, steps: int, out: IO[str]) -> None:
+    """Print the last step's time and controls (a link runner's closing line)."""
     c = replace(controls)
     _say(
         out,
@@ -420,33 +421,44 @@ def fly_from_args(args: argparse.Namespace) -> int:
     return fly(request_from_args(args))
 
 
-def request_from_args(args: argparse.Namespace) -> FlyRequest:
-    """The FlyRequest of parsed ``sitl fly --autopilot px4`` arguments (ValueError: bad one)."""
+def link_request_fields(args: argparse.Namespace) -> dict[str, Any]:
+    """The fields of ``sitl fly`` both link runners' requests take alike (PX4's, ArduPilot's).
+
+    The aircraft, the bind address, the start (home, heading, air or runway), the
+    duration, the seed, ``--record`` and the views' arguments. ValueError: a bad one.
+    """
     if args.instance < 0:
         raise ValueError(f"--instance must be >= 0, got {args.instance}")
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         raise ValueError(f"--duration must be > 0 s, got {args.duration}")
+    return {
+        "aircraft": load_aircraft(args.aircraft),
+        "host": args.bind,
+        "air_start": args.air_start,
+        "duration_s": args.duration,
+        "seed": args.seed,
+        "lat_deg": HOME_LAT_DEG if args.lat is None else args.lat,
+        "lon_deg": HOME_LON_DEG if args.lon is None else args.lon,
+        "heading_deg": HOME_HEADING_DEG if args.heading is None else args.heading,
+        "field_elevation_m": HOME_ELEVATION_M
+        if args.field_elevation is None
+        else args.field_elevation,
+        "record": getattr(args, "record", None),
+        "views_args": args,
+    }
+
+
+def request_from_args(args: argparse.Namespace) -> FlyRequest:
+    """The FlyRequest of parsed ``sitl fly --autopilot px4`` arguments (ValueError: bad one)."""
+    fields = link_request_fields(args)
     if not (math.isfinite(args.lockstep_timeout) and args.lockstep_timeout > 0):
         raise ValueError("--lockstep-timeout must be > 0 s")
     device, baud = parse_device(args.device) if args.device else (None, DEFAULT_BAUD)
-    request = FlyRequest(
-        aircraft=load_aircraft(args.aircraft),
-        host=args.bind,
+    return FlyRequest(
+        **fields,
         port=args.port if args.port is not None else BASE_PORT + args.instance,
-        air_start=args.air_start,
         speed=speed_factor(args.speed),
-        duration_s=args.duration,
-        seed=args.seed,
-        lat_deg=HOME_LAT_DEG if args.lat is None else args.lat,
-        lon_deg=HOME_LON_DEG if args.lon is None else args.lon,
-        heading_deg=HOME_HEADING_DEG if args.heading is None else args.heading,
-        field_elevation_m=HOME_ELEVATION_M
-        if args.field_elevation is None
-        else args.field_elevation,
         lockstep_timeout_s=args.lockstep_timeout,
         device=device,
         baud=baud,
-        record=getattr(args, "record", None),
-        views_args=args,
     )
-    return request
