@@ -15,6 +15,7 @@ autopilot said so (MISSION_ITEM_REACHED) and, for a waypoint, our truth came
 within REACH_TOLERANCE_M of it.
 """
 
+import itertools
 import math
 import time
 from collections.abc import Callable, Sequence
@@ -22,6 +23,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Protocol, TypeVar
 
+import numpy as np
 from rich.console import Console
 
 from bridge.run.builtin import DEFAULT_MISSION_DURATION_S, mission_heading_deg
@@ -37,8 +39,11 @@ from bridge.run.summary import (
     decide_outcome,
     expected_items,
 )
+from sitl.autopilot.control.guidance import leg_cross_track_m
+from sitl.autopilot.flight.summary import CAPTURE_CROSS_TRACK_M, CAPTURE_NU_RAD, SquareSums
 from sitl.autopilot.mission.executor import Command, MissionItem
 from sitl.autopilot.mission.files import load_mission
+from sitl.frames import wrap_pi
 from sitl.geodesy import LocalFrame
 from sitl.sim.world import World
 
@@ -100,6 +105,14 @@ class LaunchedFlight(RunHooks):
             if items[i].command != Command.NAV_TAKEOFF
         }
         self.closest_m = dict.fromkeys(self.targets, math.inf)
+        # the straight legs, by the index of their end: from the item before with a position
+        self.legs = {
+            i: (self.home.to_ne(items[j].lat_deg, items[j].lon_deg), self.targets[i])
+            for j, i in itertools.pairwise(self.expected)
+            if i in self.targets
+        }
+        self._captured: set[int] = set()
+        self.cross_track = SquareSums()  # the truth's, on every leg after its capture
         self.distance_m = 0.0
         self._last_ne: tuple[float, float] | None = None
         self.steps = 0
@@ -143,10 +156,37 @@ class LaunchedFlight(RunHooks):
         for i, point in self.targets.items():
             self.closest_m[i] = min(self.closest_m[i], math.dist(here, point))
         if self.driver is not None:
+            self._track_leg(here, truth.velocity_ned_mps, self.driver)
             self._tell(world, self.driver)
         if truth.time_s >= self._next_line_s:
             self._next_line_s = truth.time_s + PLAIN_EVERY_S
             self.console.print(self._progress_line(world), highlight=False)
+
+    def _track_leg(
+        self, here: tuple[float, float], velocity_ned_mps: tuple[float, ...], driver: Driver
+    ) -> None:
+        """The truth's cross-track on the leg the autopilot flies, once captured.
+
+        As the built-in autopilot's summary counts it (sitl.autopilot.flight.summary): a
+        leg from its capture on, within CAPTURE_CROSS_TRACK_M of the line and heading
+        along it within CAPTURE_NU_RAD (here the ground track's angle to the leg).
+        """
+        seq = driver.state.current_seq
+        if seq is None or not driver.state.reached:  # (the take-off is no leg)
+            return
+        index = seq - driver.seq_offset  # type: ignore[attr-defined]
+        leg = self.legs.get(index)
+        if leg is None:
+            return
+        (sn, se), (tn, te) = leg
+        xtrack = leg_cross_track_m(leg[0], leg[1], *here)
+        if index not in self._captured:
+            vn, ve = velocity_ned_mps[0], velocity_ned_mps[1]
+            angle = wrap_pi(math.atan2(ve, vn) - math.atan2(te - se, tn - sn))
+            if abs(xtrack) >= CAPTURE_CROSS_TRACK_M or abs(angle) >= CAPTURE_NU_RAD:
+                return
+            self._captured.add(index)
+        self.cross_track.add(np.array([xtrack]))
 
     def _tell(self, world: World, driver: Driver) -> None:
         state = driver.state
@@ -284,8 +324,8 @@ def _report(
         items_reached=reached,
         items_missing=missing,
         distance_flown_m=hooks.distance_m,
-        cross_track_max_m=_max_abs(state.xtrack_errors_m if state else []),
-        cross_track_rms_m=_rms(state.xtrack_errors_m if state else []),
+        cross_track_max_m=_finite(hooks.cross_track.max),
+        cross_track_rms_m=_finite(hooks.cross_track.rms),
         alt_error_max_m=_max_abs(state.alt_errors_m if state else []),
         alt_error_rms_m=_rms(state.alt_errors_m if state else []),
         airspeed_error_max_mps=_max_abs(state.airspeed_errors_mps if state else []),
@@ -298,6 +338,9 @@ def _report(
         settings={
             **launched.settings,
             "closest_approach_m": {str(i): _finite(d) for i, d in hooks.closest_m.items()},
+            # the autopilot's own NAV_CONTROLLER_OUTPUT.xtrack_error (its legs, its estimate)
+            "autopilot_cross_track_max_m": _max_abs(state.xtrack_errors_m if state else []),
+            "legs_captured": sorted(hooks._captured),
         },
     )
 

@@ -71,6 +71,22 @@ def l1_gain(damping: float) -> float:
     return 4.0 * damping * damping
 
 
+def leg_cross_track_m(
+    start_ne_m: Vector2, target_ne_m: Vector2, north_m: float, east_m: float
+) -> float:
+    """The cross-track [m, + right] of the point (north, east) from the leg start -> target.
+
+    All in one local north/east frame [m]; a leg of no length: the distance to its target.
+    """
+    sn, se = start_ne_m
+    tn, te = target_ne_m
+    dn, de = tn - sn, te - se
+    length = math.hypot(dn, de)
+    if length > 0.0:
+        return (dn * (east_m - se) - de * (north_m - sn)) / length
+    return math.hypot(north_m - tn, east_m - te)
+
+
 def _cross(a: Vector2, b: Vector2) -> float:
     """A x b for (north, east) vectors: + when b points to the right of a (clockwise)."""
     return a[0] * b[1] - a[1] * b[0]

@@ -11,6 +11,7 @@ import math
 from typing import Protocol
 
 from sitl import frames
+from sitl.autopilot.control.guidance import leg_cross_track_m
 from sitl.autopilot.estimator import Estimate
 from sitl.autopilot.mission.executor import NavKind, NavTarget
 from sitl.autopilot.status import AutopilotStatus
@@ -65,13 +66,7 @@ def _cross_track(
 ) -> tuple[float, float]:
     """The truth's cross-track [m] of a LEG (+ right) or LOITER (r - R), and is-a-leg."""
     if kind is NavKind.LEG and target.start_ne_m is not None:
-        sn, se = target.start_ne_m
-        tn, te = target.target_ne_m
-        dn, de = tn - sn, te - se
-        length = math.hypot(dn, de)
-        if length > 0.0:
-            return (dn * (east - se) - de * (north - sn)) / length, 1.0
-        return math.hypot(north - tn, east - te), 1.0
+        return leg_cross_track_m(target.start_ne_m, target.target_ne_m, north, east), 1.0
     if kind is NavKind.LOITER:
         cn, ce = target.target_ne_m
         return math.hypot(north - cn, east - ce) - target.radius_m, 0.0
