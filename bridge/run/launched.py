@@ -176,7 +176,7 @@ class LaunchedFlight(RunHooks):
             return
         index = seq - driver.seq_offset  # type: ignore[attr-defined]
         leg = self.legs.get(index)
-        if leg is None:
+        if leg is None or index in driver.state.reached:  # (past its end: a loiter, a turn)
             return
         (sn, se), (tn, te) = leg
         xtrack = leg_cross_track_m(leg[0], leg[1], *here)
