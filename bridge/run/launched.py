@@ -105,11 +105,12 @@ class LaunchedFlight(RunHooks):
             if items[i].command != Command.NAV_TAKEOFF
         }
         self.closest_m = dict.fromkeys(self.targets, math.inf)
-        # the straight legs, by the index of their end: from the item before with a position
+        # the straight legs, by the index of their end: from the item before with a position;
+        # not the one from a take-off (each autopilot starts it where its climb ended)
         self.legs = {
             i: (self.home.to_ne(items[j].lat_deg, items[j].lon_deg), self.targets[i])
             for j, i in itertools.pairwise(self.expected)
-            if i in self.targets
+            if i in self.targets and items[j].command != Command.NAV_TAKEOFF
         }
         self._captured: set[int] = set()
         self.cross_track = SquareSums()  # the truth's, on every leg after its capture
