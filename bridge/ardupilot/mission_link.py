@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from bridge.mavlink.dialect import mavlink
-from bridge.vehicle.mission_items import from_mission_item, home_item
+from bridge.vehicle.mission_items import WireItem, from_mission_item, home_item
 from sitl.autopilot.mission.executor import MissionItem
 from sitl.autopilot.modes import Mode
 from sitl.geodesy import LocalFrame
@@ -42,7 +42,6 @@ ARM_RETRY_S = 2.0
 ARM_TIMEOUT_S = 60.0
 CONNECT_RETRY_S = 0.5
 GCS_HEARTBEAT_S = 1.0
-DEGE7 = 1e7
 # NAV_CONTROLLER_OUTPUT.aspd_error from ArduPlane is in cm/s ("incorrect units; see
 # PR#7933", ArduPlane/GCS_MAVLink_Plane.cpp)
 ARDUPLANE_ASPD_ERROR_TO_MPS = 0.01
@@ -195,31 +194,15 @@ class MissionDriver(threading.Thread):
                 deadline = time.monotonic() + MISSION_TIMEOUT_S
         raise TimeoutError("the mission upload was not acknowledged")
 
-    def _wire_items(self) -> list[Any]:
+    def _wire_items(self) -> list[WireItem]:
         """The mission as sent: home at seq 0, then the file's items."""
         return [home_item(self.home)] + [
             from_mission_item(k + 1, item, 1) for k, item in enumerate(self.items)
         ]
 
-    def _send_item(self, item: Any) -> None:
+    def _send_item(self, item: WireItem) -> None:
         conn = self._conn
-        conn.mav.mission_item_int_send(
-            conn.target_system,
-            conn.target_component,
-            item.seq,
-            item.frame,
-            item.command,
-            0,
-            item.autocontinue,
-            item.param1,
-            item.param2,
-            item.param3,
-            item.param4,
-            round(item.x * DEGE7),
-            round(item.y * DEGE7),
-            item.z,
-            mavlink.MAV_MISSION_TYPE_MISSION,
-        )
+        conn.mav.send(item.message((conn.target_system, conn.target_component), as_int=True))
 
     def _start(self) -> None:
         self.state.phase = "arming"

@@ -24,7 +24,7 @@ from typing import Any
 
 from bridge.ardupilot.mission_link import ARM_RETRY_S, ARM_TIMEOUT_S, MissionDriver
 from bridge.mavlink.dialect import mavlink
-from bridge.vehicle.mission_items import from_mission_item
+from bridge.vehicle.mission_items import WireItem, from_mission_item
 from bridge.vehicle.modes import (
     MODE_OF_PX4,
     PX4_MAIN_AUTO,
@@ -127,7 +127,7 @@ class Px4MissionDriver(MissionDriver):
                     return
         raise RuntimeError(f"PX4 did not take parameter {name}")
 
-    def _wire_items(self) -> list[Any]:
+    def _wire_items(self) -> list[WireItem]:
         """PX4's missions start at seq 0."""
         return [from_mission_item(k, item, 0) for k, item in enumerate(self.items)]
 
