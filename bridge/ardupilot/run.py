@@ -33,12 +33,8 @@ from bridge.ardupilot.link import BASE_PORT, INSTANCE_PORT_STEP, TAKEOVER_S, Ard
 from bridge.ardupilot.parm import params_file, read_parm
 from bridge.px4.run import (
     EXIT_DEPARTED,
-    HOME_ELEVATION_M,
-    HOME_HEADING_DEG,
-    HOME_LAT_DEG,
-    HOME_LON_DEG,
     STOP_CHECK_S,
-    FlyRequest,
+    LinkRequest,
     build_world,
     link_request_fields,
     report_end,
@@ -48,7 +44,6 @@ from bridge.run.hooks import RunHooks
 from bridge.run.pacer import Pacer
 from bridge.run.stop import EXIT_INTERRUPTED, StopFlag, stop_on_signals
 from sitl.model.state import Controls
-from sitl.profile.aircraft import AircraftProfile
 from sitl.profile.servos import ServoMixer
 from sitl.sim.simulation import CrashError, NonFiniteStateError
 from sitl.sim.world import World
@@ -65,38 +60,16 @@ ARDUPLANE_LOITER_RADIUS_M = 60.0
 
 
 @dataclass(frozen=True)
-class ArduPilotRequest:
+class ArduPilotRequest(LinkRequest):
     """Everything ``sitl fly --autopilot ardupilot`` needs, validated."""
 
-    aircraft: AircraftProfile
-    host: str = "127.0.0.1"
     port: int = BASE_PORT
-    air_start: bool = False
     speed: float = math.inf  # ArduPilot paces itself (--speedup)
-    duration_s: float | None = None  # None: until a signal
-    seed: int = 0
-    lat_deg: float = HOME_LAT_DEG
-    lon_deg: float = HOME_LON_DEG
-    heading_deg: float = HOME_HEADING_DEG
-    field_elevation_m: float = HOME_ELEVATION_M
-    record: str | None = None  # tlog path (bridge.recording.recorder)
     takeover_s: float = TAKEOVER_S  # a silent autopilot is gone after this [s]
-    # --web and --flightgear (bridge.run.views), as parsed; None: neither
-    views_args: argparse.Namespace | None = None
 
     def world(self) -> tuple[World, Controls]:
         """The world at home (bridge.px4.run.build_world: the one start of both links)."""
-        return build_world(
-            FlyRequest(
-                aircraft=self.aircraft,
-                air_start=self.air_start,
-                seed=self.seed,
-                lat_deg=self.lat_deg,
-                lon_deg=self.lon_deg,
-                heading_deg=self.heading_deg,
-                field_elevation_m=self.field_elevation_m,
-            )
-        )
+        return build_world(self)
 
     def origin(self) -> Origin:
         """ArduPilot's origin: the home (``-O lat,lon,alt,yaw`` must say the same)."""

@@ -87,28 +87,34 @@ def speed_factor(text: str | None) -> float:
 
 
 @dataclass(frozen=True)
-class FlyRequest:
-    """Everything ``sitl fly --autopilot px4`` needs, validated."""
+class LinkRequest:
+    """What a link runner's request holds alike (PX4's ``FlyRequest``, ArduPilot's)."""
 
     aircraft: AircraftProfile
     host: str = "127.0.0.1"
-    port: int = BASE_PORT
     air_start: bool = False
-    speed: float = 1.0
-    duration_s: float | None = None  # None: until PX4 disconnects
+    duration_s: float | None = None  # None: until the autopilot leaves or a signal
     seed: int = 0
     lat_deg: float = HOME_LAT_DEG
     lon_deg: float = HOME_LON_DEG
     heading_deg: float = HOME_HEADING_DEG
     field_elevation_m: float = HOME_ELEVATION_M
-    lockstep_timeout_s: float = LOCKSTEP_TIMEOUT_S
-    send_timeout_s: float = SEND_TIMEOUT_S  # PX4 not reading for this long is disconnected
-    device: str | None = None  # serial device for HITL instead of the TCP server
-    baud: int = DEFAULT_BAUD
     # tlog path (bridge.recording.recorder): config, controls, truth, events
     record: str | None = None
     # --web and --flightgear (bridge.run.views), as parsed; None: neither
     views_args: argparse.Namespace | None = None
+
+
+@dataclass(frozen=True)
+class FlyRequest(LinkRequest):
+    """Everything ``sitl fly --autopilot px4`` needs, validated."""
+
+    port: int = BASE_PORT
+    speed: float = 1.0
+    lockstep_timeout_s: float = LOCKSTEP_TIMEOUT_S
+    send_timeout_s: float = SEND_TIMEOUT_S  # PX4 not reading for this long is disconnected
+    device: str | None = None  # serial device for HITL instead of the TCP server
+    baud: int = DEFAULT_BAUD
 
 
 def parse_device(text: str) -> tuple[str, int]:
@@ -119,7 +125,7 @@ def parse_device(text: str) -> tuple[str, int]:
     return device, int(baud_text)
 
 
-def build_world(request: FlyRequest) -> tuple[World, Controls]:
+def build_world(request: LinkRequest) -> tuple[World, Controls]:
     """The world at home: at rest on the runway, or in trimmed flight above it."""
     environment = Environment(ground_alt_m=request.field_elevation_m)
     start = SimulateRequest(

@@ -88,7 +88,7 @@ class RunViews:
             self.flightgear.close()
 
 
-class LinkRequest(Protocol):
+class ViewsRequest(Protocol):
     """What a link runner's request holds that its views need (PX4's, ArduPilot's)."""
 
     @property
@@ -117,7 +117,7 @@ class LinkRequest(Protocol):
 
 
 def views_of(
-    request: LinkRequest, *, loiter_radius_m: float, source: str, say: Callable[[str], object]
+    request: ViewsRequest, *, loiter_radius_m: float, source: str, say: Callable[[str], object]
 ) -> RunViews | None:
     """The page and FlightGear output a link runner's request asks for (None: neither)."""
     if request.views_args is None:
