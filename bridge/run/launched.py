@@ -112,7 +112,7 @@ class LaunchedFlight(RunHooks):
             for j, i in itertools.pairwise(self.expected)
             if i in self.targets and items[j].command != Command.NAV_TAKEOFF
         }
-        self._captured: set[int] = set()
+        self.captured: set[int] = set()  # the legs (by end index) captured so far
         self.cross_track = SquareSums()  # the truth's, on every leg after its capture
         self.distance_m = 0.0
         self._last_ne: tuple[float, float] | None = None
@@ -181,12 +181,12 @@ class LaunchedFlight(RunHooks):
             return
         (sn, se), (tn, te) = leg
         xtrack = leg_cross_track_m(leg[0], leg[1], *here)
-        if index not in self._captured:
+        if index not in self.captured:
             vn, ve = velocity_ned_mps[0], velocity_ned_mps[1]
             angle = wrap_pi(math.atan2(ve, vn) - math.atan2(te - se, tn - sn))
             if abs(xtrack) >= CAPTURE_CROSS_TRACK_M or abs(angle) >= CAPTURE_NU_RAD:
                 return
-            self._captured.add(index)
+            self.captured.add(index)
         self.cross_track.add(np.array([xtrack]))
 
     def _tell(self, world: World, driver: Driver) -> None:
@@ -341,7 +341,7 @@ def _report(
             "closest_approach_m": {str(i): _finite(d) for i, d in hooks.closest_m.items()},
             # the autopilot's own NAV_CONTROLLER_OUTPUT.xtrack_error (its legs, its estimate)
             "autopilot_cross_track_max_m": _max_abs(state.xtrack_errors_m if state else []),
-            "legs_captured": sorted(hooks._captured),
+            "legs_captured": sorted(hooks.captured),
         },
     )
 
